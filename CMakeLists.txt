@@ -1,0 +1,83 @@
+cmake_minimum_required(VERSION 3.20)
+# ITK's HDF5 module needs the C language enabled (see docs/ARCHITECTURE.md).
+project(anatex VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
+
+option(ANATEX_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(ANATEX_BUILD_BENCH "Build the benchmarks" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nanoflann REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
+find_package(ZLIB REQUIRED)
+find_package(ITK 5.2 REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIONIFTI ITKIONRRD
+             ITKIOMeta ITKIOGDCM ITKIOPNG ITKDistanceMap ITKImageIntensity)
+include(${ITK_USE_FILE})
+
+# ---------------------------------------------------------------- library
+# One folder per pipeline stage; every .cpp of a stage folder is part of the library.
+set(ANATEX_STAGES core io medial coords phantom synth)
+set(ANATEX_SOURCES)
+foreach(stage ${ANATEX_STAGES})
+  file(GLOB stage_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${stage}/*.cpp)
+  list(APPEND ANATEX_SOURCES ${stage_sources})
+endforeach()
+add_library(anatex STATIC ${ANATEX_SOURCES})
+target_include_directories(anatex PUBLIC ${CMAKE_SOURCE_DIR}/include)
+target_link_libraries(anatex PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json fmt::fmt
+                      PRIVATE nanoflann::nanoflann PkgConfig::STB ZLIB::ZLIB ${ITK_LIBRARIES})
+target_compile_options(anatex PRIVATE -Wall -Wextra -Wno-unused-parameter)
+target_compile_definitions(anatex PUBLIC ANATEX_VERSION="${PROJECT_VERSION}")
+
+# ---------------------------------------------------------------- CLI
+file(GLOB CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/anatex/*.cpp)
+add_executable(anatex_cli ${CLI_SOURCES})
+set_target_properties(anatex_cli PROPERTIES OUTPUT_NAME anatex RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+target_link_libraries(anatex_cli PRIVATE anatex CLI11::CLI11)
+
+# ---------------------------------------------------------------- tests
+if(ANATEX_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  # One test executable per stage folder (tests/<stage>/*.cpp), so a stage builds and runs alone.
+  foreach(stage ${ANATEX_STAGES} cli)
+    file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/${stage}/*.cpp)
+    if(test_sources)
+      add_executable(test_${stage} ${test_sources})
+      target_link_libraries(test_${stage} PRIVATE anatex GTest::gtest_main)
+      target_include_directories(test_${stage} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+      target_compile_definitions(test_${stage} PRIVATE
+        ANATEX_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+        ANATEX_CLI="${CMAKE_BINARY_DIR}/bin/anatex")
+      set_target_properties(test_${stage} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
+      add_dependencies(test_${stage} anatex_cli)
+      gtest_discover_tests(test_${stage} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60
+                           PROPERTIES TIMEOUT 600)
+    endif()
+  endforeach()
+endif()
+
+# ---------------------------------------------------------------- benchmarks
+if(ANATEX_BUILD_BENCH)
+  file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/bench/*.cpp)
+  foreach(src ${BENCH_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE anatex)
+    set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
+  endforeach()
+endif()

@@ -1,0 +1,4 @@
+#include "common.h"
+namespace anatex::cli {
+void registerPhantom(CLI::App& app) { (void)app; }
+}

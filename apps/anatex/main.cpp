@@ -1,0 +1,29 @@
+// anatex: model-based solid texture synthesis for anatomic volume illustration.
+// Thin CLI over the library; see docs/ARCHITECTURE.md and `anatex --help`.
+#include <cstdio>
+
+#include "anatex/core/error.h"
+#include "common.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"anatex: model-based solid texture synthesis for anatomic volume illustration"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", ANATEX_VERSION);
+  anatex::cli::registerPhantom(app);
+  anatex::cli::registerCoords(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const anatex::Cancelled&) {
+    std::fprintf(stderr, "anatex: cancelled\n");
+    return 130;
+  } catch (const anatex::Error& e) {
+    std::fprintf(stderr, "anatex: error: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "anatex: internal error: %s\n", e.what());
+    return 2;
+  }
+  return 0;
+}

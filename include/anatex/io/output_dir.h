@@ -1,0 +1,36 @@
+#pragma once
+// OutputDir: a command's output folder with all-or-nothing semantics.
+//
+// Files are written into a hidden staging folder inside the output folder
+// (DIR/.anatex-staging-<pid>/). commit() moves every staged file into DIR with
+// rename(2), replacing older files of the same name. If commit() is never reached
+// (an exception), the destructor removes the staging folder: a failed command leaves
+// no new or half-written files, and the files already in DIR are untouched.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace anatex {
+
+class OutputDir {
+ public:
+  // Creates DIR when needed and checks it is writable; throws anatex::Error naming it.
+  explicit OutputDir(std::filesystem::path dir);
+  ~OutputDir();
+  OutputDir(const OutputDir&) = delete;
+  OutputDir& operator=(const OutputDir&) = delete;
+
+  // Where to write the output called `name` (a file name, or a relative path).
+  std::filesystem::path path(const std::string& name);
+  // The final location of `name` after commit().
+  std::filesystem::path finalPath(const std::string& name) const { return dir_ / name; }
+  const std::filesystem::path& dir() const { return dir_; }
+  void commit();
+
+ private:
+  std::filesystem::path dir_, staging_;
+  std::vector<std::string> names_;
+  bool committed_ = false;
+};
+
+}  // namespace anatex

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages anatex needs to build, test and run.
+# Idempotent: packages that are already installed are skipped, and apt is
+# only called when something is missing. Run as root (or with sudo).
+set -euo pipefail
+
+PKGS=(
+  build-essential cmake pkg-config
+  libinsighttoolkit5-dev
+  libeigen3-dev libtbb-dev
+  libfaiss-dev libopenblas0-pthread libnanoflann-dev
+  libcli11-dev nlohmann-json3-dev libfmt-dev libspdlog-dev
+  libstb-dev libpng-dev zlib1g-dev
+  libgtest-dev googletest
+)
+# Optional groups, selected by environment variables:
+#   ANATEX_WITH_VIEWER=1  Chromium and Node for the web viewer and its test
+#   ANATEX_WITH_EXEMPLARS=1  python3-skimage (CC0 exemplar photographs)
+if [[ "${ANATEX_WITH_VIEWER:-0}" == 1 ]]; then PKGS+=(chromium nodejs npm); fi
+if [[ "${ANATEX_WITH_EXEMPLARS:-0}" == 1 ]]; then PKGS+=(python3-skimage); fi
+
+missing=()
+for p in "${PKGS[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+    missing+=("$p")
+  fi
+done
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "install-deps: all ${#PKGS[@]} packages present"
+  exit 0
+fi
+echo "install-deps: installing ${missing[*]}"
+SUDO=""
+if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -1,0 +1,61 @@
+#include "anatex/io/output_dir.h"
+
+#include <unistd.h>
+
+#include <fstream>
+
+#include "anatex/core/error.h"
+
+namespace fs = std::filesystem;
+
+namespace anatex {
+
+OutputDir::OutputDir(fs::path dir) : dir_(std::move(dir)) {
+  if (dir_.empty()) fail("--out: no output folder given");
+  std::error_code ec;
+  if (fs::exists(dir_, ec) && !fs::is_directory(dir_, ec))
+    fail("--out {}: exists and is not a folder", dir_.string());
+  fs::create_directories(dir_, ec);
+  if (ec) fail("--out {}: cannot create folder ({})", dir_.string(), ec.message());
+  staging_ = dir_ / (".anatex-staging-" + std::to_string(::getpid()));
+  fs::remove_all(staging_, ec);
+  fs::create_directories(staging_, ec);
+  if (ec) fail("--out {}: folder is not writable ({})", dir_.string(), ec.message());
+  // create_directories can succeed on a read-only mount for root; probe a real write.
+  std::ofstream probe(staging_ / ".probe");
+  if (!probe) {
+    fs::remove_all(staging_, ec);
+    fail("--out {}: folder is not writable", dir_.string());
+  }
+  probe.close();
+  fs::remove(staging_ / ".probe", ec);
+}
+
+OutputDir::~OutputDir() {
+  std::error_code ec;
+  fs::remove_all(staging_, ec);
+}
+
+fs::path OutputDir::path(const std::string& name) {
+  fs::path p = staging_ / name;
+  std::error_code ec;
+  fs::create_directories(p.parent_path(), ec);
+  names_.push_back(name);
+  return p;
+}
+
+void OutputDir::commit() {
+  std::error_code ec;
+  for (const auto& n : names_) {
+    fs::path from = staging_ / n;
+    if (!fs::exists(from, ec)) continue;  // an optional output that was not produced
+    fs::path to = dir_ / n;
+    fs::create_directories(to.parent_path(), ec);
+    fs::rename(from, to, ec);
+    if (ec) fail("--out {}: cannot move {} into place ({})", dir_.string(), n, ec.message());
+  }
+  committed_ = true;
+  fs::remove_all(staging_, ec);
+}
+
+}  // namespace anatex
