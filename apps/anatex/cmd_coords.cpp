@@ -1,4 +1,144 @@
+// anatex coords (--mrep FILE | --label FILE --value N) [--reference IMAGE] --out DIR
+#include <memory>
+
+#include "anatex/coords/label_coords.h"
+#include "anatex/coords/model_coordinates.h"
+#include "anatex/core/error.h"
+#include "anatex/io/image_io.h"
+#include "anatex/io/mesh_io.h"
+#include "anatex/io/output_dir.h"
+#include "anatex/io/report.h"
+#include "anatex/medial/interpolate.h"
+#include "anatex/medial/mrep_io.h"
 #include "common.h"
+
 namespace anatex::cli {
-void registerCoords(CLI::App& app) { (void)app; }
+
+namespace {
+struct CoordsArgs {
+  CommonOptions common;
+  std::string mrep, label, reference;
+  int value = 1;
+  bool valueGiven = false;
+  double spacing = 1.0, margin = 5.0;
+  CoordsOptions opt;
+  std::string regionAxis;
+  std::vector<double> thresholds;
+  bool thresholdsGiven = false;
+  bool noStreamlines = false;
+};
+
+void runCoords(CoordsArgs& a) {
+  applyCommon(a.common);
+  if (a.mrep.empty() && a.label.empty()) fail("coords: give --mrep FILE or --label FILE --value N");
+  if (!a.regionAxis.empty() || a.thresholdsGiven) {
+    a.opt.regionsFromModel = false;
+    if (!a.regionAxis.empty()) a.opt.regions.axis = a.regionAxis;
+    if (a.thresholdsGiven) a.opt.regions.thresholds = a.thresholds;
+  }
+  a.opt.computeStreamlines = !a.noStreamlines;
+  a.opt.validate();
+
+  // Read and check every input before any work starts.
+  std::optional<MRep> model;
+  if (!a.mrep.empty()) model = readMRep(a.mrep);
+  std::optional<MaskVolume> target;
+  if (!a.label.empty()) {
+    auto labels = readImage<std::int32_t>(a.label);
+    target = selectLabel(labels, a.value, a.label);
+  }
+  Grid grid;
+  if (!a.reference.empty()) {
+    grid = readImageInfo(a.reference).grid;
+    if (target && !sameGrid(target->grid, grid))
+      fail("--reference {}: grid ({}) does not match --label {} ({})", a.reference, grid.toString(), a.label,
+           target->grid.toString());
+  } else if (target) {
+    grid = target->grid;
+  } else {
+    if (!(a.spacing > 0)) fail("--spacing: must be > 0 mm (got {})", a.spacing);
+    TriMesh b = impliedBoundary(*model, 2, 4);
+    Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
+    for (const auto& v : b.vertices) {
+      lo = lo.cwiseMin(v);
+      hi = hi.cwiseMax(v);
+    }
+    grid = Grid::covering(lo - Vec3::Constant(a.margin), hi + Vec3::Constant(a.margin), a.spacing);
+  }
+  OutputDir out(a.common.out);
+  Report report("coords");
+  report.setSeed(a.common.seed);
+  auto& P = report.parameters();
+  P["mrep"] = a.mrep;
+  P["label"] = a.label;
+  if (!a.label.empty()) P["value"] = a.value;
+  P["reference"] = a.reference;
+  P["grid"] = grid.toString();
+  P["tip_spacing_mm"] = a.opt.scan.tipSpacing;
+  P["slab_thickness_mm"] = a.opt.scan.slabThickness;
+  P["newton_polish"] = a.opt.scan.newtonPolish;
+  P["smoothing_iterations"] = a.opt.frames.smoothingIterations;
+  P["streamline_seed_spacing_mm"] = a.opt.streamlines.seedSpacing;
+
+  Progress progress = makeProgress(a.common);
+  ModelCoordinates mc = model ? coordinatesFromMRep(*model, a.mrep, grid, target ? &*target : nullptr, a.opt, progress)
+                              : coordinatesFromLabel(*target, a.opt, progress);
+  for (const auto& [name, s] : mc.stageSeconds) report.addStage(name, s);
+  report.stage("write", [&] {
+    writeImage(out.path("x2u.nii.gz"), mc.field.x2u);
+    writeImage(out.path("mask.nii.gz"), mc.field.mask);
+    writeImage(out.path("part.nii.gz"), mc.field.part);
+    writeImage(out.path("du.nii.gz"), mc.frames.du);
+    writeImage(out.path("dv.nii.gz"), mc.frames.dv);
+    writeImage(out.path("dtau.nii.gz"), mc.frames.dtau);
+    writeImage(out.path("regions.nii.gz"), mc.regions.regions);
+    writeImage(out.path("transition.nii.gz"), mc.regions.transition);
+    if (a.opt.computeStreamlines) writeVtk(out.path("streamlines.vtk"), mc.streamlines);
+    if (model) {
+      TriMesh b = impliedBoundary(*model, 4, 8);
+      writeObj(out.path("boundary.obj"), b);
+      writeVtk(out.path("boundary.vtk"), b);
+    }
+  });
+  P["region_axis"] = mc.regionsUsed.axis;
+  P["thresholds"] = mc.regionsUsed.thresholds;
+  report.figures() = mc.figures;
+  report.write(out.path("report.json"));
+  out.commit();
+  info(a.common, fmt::format("coords: {} voxels with coordinates -> {}", mc.figures["voxels_with_coordinates"].get<std::size_t>(),
+                             a.common.out));
 }
+}  // namespace
+
+void registerCoords(CLI::App& app) {
+  auto a = std::make_shared<CoordsArgs>();
+  auto* sub = app.add_subcommand(
+      "coords", "Model coordinates (u, v, tau), frames, regions and streamlines from an m-rep or a label map");
+  sub->add_option("--mrep", a->mrep, "M-rep file (.mrep.json, .srep.json or .m3d)");
+  sub->add_option("--label", a->label, "Label map (NIfTI, NRRD, MHA or a DICOM folder)");
+  sub->add_option("--value", a->value, "Label value of the structure in --label")->capture_default_str();
+  sub->add_option("--reference", a->reference, "Image whose grid the outputs use (default: the label's grid, "
+                                              "or the m-rep's bounding box at --spacing)");
+  sub->add_option("--spacing", a->spacing, "Voxel size in mm when there is no reference or label")
+      ->capture_default_str();
+  sub->add_option("--margin", a->margin, "Margin in mm around the m-rep when there is no reference or label")
+      ->capture_default_str();
+  sub->add_option("--tip-spacing", a->opt.scan.tipSpacing, "Lattice spoke-tip spacing in mm (0: automatic)");
+  sub->add_option("--slab-thickness", a->opt.scan.slabThickness, "Onion-skin thickness in mm (0: automatic)");
+  sub->add_flag("--newton", a->opt.scan.newtonPolish, "Polish the scan-converted coordinates with Newton's method");
+  sub->add_option("--smoothing", a->opt.frames.smoothingIterations, "Laplacian smoothing iterations of the frames")
+      ->capture_default_str();
+  sub->add_option("--region-axis", a->regionAxis, "Coordinate the regions threshold: u, v or tau "
+                                                  "(default: the m-rep's hint, else tau)");
+  sub->add_option("--thresholds", a->thresholds, "Region thresholds, increasing, e.g. 0.5,0.7")->delimiter(',')
+      ->each([a](const std::string&) { a->thresholdsGiven = true; });
+  sub->add_option("--transition-width", a->opt.regions.transitionWidth, "Width of the smooth region transitions")
+      ->capture_default_str();
+  sub->add_option("--seed-spacing", a->opt.streamlines.seedSpacing, "Streamline seed spacing in mm")
+      ->capture_default_str();
+  sub->add_flag("--no-streamlines", a->noStreamlines, "Skip the du streamlines");
+  addCommonOptions(sub, a->common);
+  sub->callback([a] { runCoords(*a); });
+}
+
+}  // namespace anatex::cli

@@ -30,5 +30,7 @@ void info(const CommonOptions& o, const std::string& line);
 // Command registration, one per cmd_*.cpp file.
 void registerPhantom(CLI::App& app);
 void registerCoords(CLI::App& app);
+void registerSynth(CLI::App&);
+void registerMetrics(CLI::App&);
 
 }  // namespace anatex::cli

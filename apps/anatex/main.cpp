@@ -11,6 +11,8 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", ANATEX_VERSION);
   anatex::cli::registerPhantom(app);
   anatex::cli::registerCoords(app);
+  anatex::cli::registerSynth(app);
+  anatex::cli::registerMetrics(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -3,7 +3,7 @@
 #include <array>
 #include <cstdint>
 
-#include <Eigen/Core>
+#include <Eigen/Dense>  // Core, LU (inverse) and Geometry (cross): small enough to include everywhere
 
 namespace anatex {
 

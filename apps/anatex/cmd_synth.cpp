@@ -1,0 +1,231 @@
+// anatex synth: solid texture synthesis from 2-D exemplars (Kopf et al. 2007), issue 3.
+// The guided variant (`--coords DIR`, issue 4) will be added here as a second mode of
+// this command: it fills synth::Guidance (frames, mask, transition values) and calls the
+// same synth::synthesize().
+#include <cmath>
+#include <string>
+
+#include "anatex/core/error.h"
+#include "anatex/io/image_io.h"
+#include "anatex/io/output_dir.h"
+#include "anatex/io/png_io.h"
+#include "anatex/io/report.h"
+#include "anatex/synth/synth.h"
+#include "common.h"
+
+namespace anatex::cli {
+
+namespace {
+
+struct SynthCli {
+  CommonOptions common;
+  std::string exemplar, exemplarX, exemplarY, exemplarZ, feature;
+  std::string axes = "xyz";
+  std::string search = "kcoherence", solver = "discrete";
+  std::vector<int> iterations;
+  bool noHistogramTransfer = false;
+  synth::SynthOptions o;
+};
+
+Image2D loadExemplar(const std::string& path, const char* flag) {
+  if (path.empty()) fail("{} is empty", flag);
+  try {
+    return readImage2D(path);
+  } catch (const Error& e) {
+    fail("{}: {}", flag, e.what());
+  }
+}
+
+// Montage: exemplar | slice orthogonal to z (axial) | y (coronal) | x (sagittal), RGB.
+// Every panel is magnified (nearest neighbour) by the same integer factor so that the
+// larger of exemplar and solid is at least 256 pixels.
+Image2D montage(const Image2D& ex, const synth::SynthResult& r) {
+  const int n = r.channels == 1 ? r.gray.grid.size[0] : r.rgb.grid.size[0];
+  const int z = std::max(1, 256 / std::max(ex.width, n));
+  const int gap = 4, H = z * std::max(ex.height, n), W = z * ex.width + 3 * (z * n + gap);
+  Image2D m(W, H, 3, 255);
+  for (int y = 0; y < z * ex.height; ++y)
+    for (int x = 0; x < z * ex.width; ++x)
+      for (int c = 0; c < 3; ++c) m.at(x, y, c) = ex.at(x / z, y / z, ex.channels == 1 ? 0 : c);
+  auto voxel = [&](int i, int j, int k, int c) -> std::uint8_t {
+    std::size_t v = (static_cast<std::size_t>(k) * n + j) * n + i;
+    return r.channels == 1 ? r.gray.data[v] : r.rgb.data[v][c];
+  };
+  const int mid = n / 2;
+  for (int panel = 0; panel < 3; ++panel) {
+    const int x0 = z * ex.width + gap + panel * (z * n + gap);
+    for (int row = 0; row < z * n; ++row)
+      for (int col = 0; col < z * n; ++col)
+        for (int c = 0; c < 3; ++c) {
+          const int i = col / z, j = row / z;
+          std::uint8_t v = panel == 0 ? voxel(i, j, mid, c)    // z slice: columns x, rows y
+                           : panel == 1 ? voxel(i, mid, j, c)  // y slice: columns x, rows z
+                                        : voxel(mid, i, j, c); // x slice: columns y, rows z
+          m.at(x0 + col, row, c) = v;
+        }
+  }
+  return m;
+}
+
+void run(SynthCli& a) {
+  applyCommon(a.common);
+  synth::SynthOptions& o = a.o;
+  o.seed = a.common.seed;
+  o.histogramTransfer = !a.noHistogramTransfer;
+  if (!a.iterations.empty()) o.iterations = a.iterations;
+  else if (static_cast<int>(o.iterations.size()) != o.levels) {
+    std::vector<int> def = {6, 4, 3};
+    o.iterations.assign(o.levels, 3);
+    for (int l = 0; l < o.levels && l < 3; ++l) o.iterations[o.levels - 1 - l] = def[2 - l];
+  }
+  if (a.search == "kcoherence") o.search = synth::SearchMode::KCoherence;
+  else if (a.search == "ann") o.search = synth::SearchMode::Ann;
+  else fail("--search must be kcoherence or ann (got '{}')", a.search);
+  if (a.solver == "discrete") o.solver = synth::Solver::Discrete;
+  else if (a.solver == "average") o.solver = synth::Solver::Average;
+  else if (a.solver == "best") o.solver = synth::Solver::Best;
+  else fail("--solver must be discrete or average (got '{}')", a.solver);
+  o.axes = {false, false, false};
+  for (char c : a.axes) {
+    if (c < 'x' || c > 'z') fail("--axes takes letters x, y, z (got '{}')", a.axes);
+    o.axes[c - 'x'] = true;
+  }
+  o.validate();
+
+  synth::Exemplar base, ex3[3];
+  bool haveBase = !a.exemplar.empty();
+  if (haveBase) base.image = loadExemplar(a.exemplar, "--exemplar");
+  const std::string* per[3] = {&a.exemplarX, &a.exemplarY, &a.exemplarZ};
+  const char* flags[3] = {"--exemplar-x", "--exemplar-y", "--exemplar-z"};
+  std::array<const synth::Exemplar*, 3> use{nullptr, nullptr, nullptr};
+  for (int i = 0; i < 3; ++i) {
+    if (!o.axes[i]) continue;
+    if (!per[i]->empty()) {
+      ex3[i].image = loadExemplar(*per[i], flags[i]);
+      use[i] = &ex3[i];
+    } else if (haveBase) {
+      use[i] = &base;
+    } else {
+      fail("no exemplar for the slices orthogonal to {}: give --exemplar or {}", "xyz"[i], flags[i]);
+    }
+  }
+  if (!a.feature.empty()) {
+    if (!haveBase) fail("--feature applies to --exemplar; it needs --exemplar");
+    base.feature = loadExemplar(a.feature, "--feature");
+    for (int i = 0; i < 3; ++i)
+      if (use[i] && use[i] != &base) fail("--feature with per-direction exemplars is not supported by the CLI");
+  }
+
+  OutputDir out(a.common.out);
+  Report report("synth");
+  report.setSeed(o.seed);
+  auto& P = report.parameters();
+  P["exemplar"] = a.exemplar;
+  P["exemplar_x"] = a.exemplarX;
+  P["exemplar_y"] = a.exemplarY;
+  P["exemplar_z"] = a.exemplarZ;
+  P["feature"] = a.feature;
+  P["size"] = o.size;
+  P["periodic"] = o.periodic;
+  P["levels"] = o.levels;
+  P["iterations"] = o.iterations;
+  P["taps"] = o.taps;
+  P["r"] = o.r;
+  P["exemplar_size"] = o.exemplarSize;
+  P["pca_variance"] = o.pcaVariance;
+  P["pca_max_dims"] = o.pcaMaxDims;
+  P["search"] = a.search;
+  P["ann_levels"] = o.annLevels;
+  P["ann_eps"] = o.annEps;
+  P["coherence_k"] = o.coherenceK;
+  P["random_candidates"] = o.randomCandidates;
+  P["solver"] = a.solver;
+  P["colour_histogram"] = o.colourHistogramWeight;
+  P["index_histogram"] = o.indexHistogramWeight;
+  P["histogram_transfer"] = o.histogramTransfer;
+  P["feature_weight"] = o.featureWeight;
+  P["axes"] = a.axes;
+  P["threads"] = a.common.threads;
+
+  synth::SynthResult r = report.stage("synthesis", [&] { return synth::synthesize(use, o, {}, makeProgress(a.common)); });
+  auto& F = report.figures();
+  F["synthesis"] = r.toJson();
+  // Histogram figures of the solid against the (prepared) exemplar of z (or the first one).
+  const synth::Exemplar* first = use[2] ? use[2] : use[1] ? use[1] : use[0];
+  Image2D prep = synth::preparedExemplar(first->image, o.exemplarSize);
+  {
+    const int C = r.channels;
+    nlohmann::json h;
+    for (int c = 0; c < C; ++c) {
+      double s = 0, s2 = 0, es = 0, es2 = 0;
+      const std::size_t V = C == 1 ? r.gray.size() : r.rgb.size();
+      for (std::size_t v = 0; v < V; ++v) {
+        double x = C == 1 ? r.gray.data[v] : r.rgb.data[v][c];
+        s += x;
+        s2 += x * x;
+      }
+      const std::size_t P2 = static_cast<std::size_t>(prep.width) * prep.height;
+      for (std::size_t p = 0; p < P2; ++p) {
+        double x = prep.pixels[p * prep.channels + (prep.channels == 1 ? 0 : c)];
+        es += x;
+        es2 += x * x;
+      }
+      double m = s / V, sd = std::sqrt(std::max(0.0, s2 / V - m * m));
+      double em = es / P2, esd = std::sqrt(std::max(0.0, es2 / P2 - em * em));
+      h["solid_mean"].push_back(m);
+      h["solid_std"].push_back(sd);
+      h["exemplar_mean"].push_back(em);
+      h["exemplar_std"].push_back(esd);
+      h["mean_deviation_pct"].push_back(100.0 * (m - em) / std::max(1e-9, em));
+      h["std_deviation_pct"].push_back(100.0 * (sd - esd) / std::max(1e-9, esd));
+    }
+    F["histogram"] = h;
+  }
+  report.stage("write", [&] {
+    if (r.channels == 1) writeImage(out.path("solid.nii.gz"), r.gray);
+    else writeImage(out.path("solid.nii.gz"), r.rgb);
+    writePng(out.path("slices.png"), montage(prep, r));
+  });
+  report.write(out.path("report.json"));
+  out.commit();
+  info(a.common, fmt::format("anatex synth: wrote {}^3 solid to {}", o.size, out.dir().string()));
+}
+
+}  // namespace
+
+void registerSynth(CLI::App& app) {
+  auto a = std::make_shared<SynthCli>();
+  CLI::App* sub = app.add_subcommand("synth", "Solid texture synthesis from 2-D exemplars (Kopf et al. 2007)");
+  addCommonOptions(sub, a->common);
+  sub->add_option("--exemplar", a->exemplar, "Exemplar image (PNG, JPEG, ...) for all slice orientations");
+  sub->add_option("--exemplar-x", a->exemplarX, "Exemplar for slices orthogonal to x (columns y, rows z)");
+  sub->add_option("--exemplar-y", a->exemplarY, "Exemplar for slices orthogonal to y (columns x, rows z)");
+  sub->add_option("--exemplar-z", a->exemplarZ, "Exemplar for slices orthogonal to z (columns x, rows y)");
+  sub->add_option("--feature", a->feature, "Binary feature mask of --exemplar (signed-distance channel)");
+  sub->add_option("--size", a->o.size, "Solid edge length in voxels")->capture_default_str();
+  sub->add_flag("--periodic", a->o.periodic, "Periodic (tileable) solid; default bounded");
+  sub->add_option("--levels", a->o.levels, "Pyramid levels")->capture_default_str();
+  sub->add_option("--iterations", a->iterations, "Iterations per level, coarse first (default 6 4 3)");
+  sub->add_option("--taps", a->o.taps, "Neighbourhood size N (N x N)")->capture_default_str();
+  sub->add_option("--r", a->o.r, "Robust energy exponent (IRLS)")->capture_default_str();
+  sub->add_option("--exemplar-size", a->o.exemplarSize, "Downsample exemplars to this longer side (0: keep)")
+      ->capture_default_str();
+  sub->add_option("--pca-variance", a->o.pcaVariance, "PCA variance kept")->capture_default_str();
+  sub->add_option("--pca-max-dims", a->o.pcaMaxDims, "PCA dimension cap")->capture_default_str();
+  sub->add_option("--search", a->search, "kcoherence or ann")->capture_default_str();
+  sub->add_option("--ann-levels", a->o.annLevels, "Coarsest levels searched by full ANN")->capture_default_str();
+  sub->add_option("--ann-eps", a->o.annEps, "ANN relative error bound")->capture_default_str();
+  sub->add_option("--coherence-k", a->o.coherenceK, "k-coherence set size")->capture_default_str();
+  sub->add_option("--random-candidates", a->o.randomCandidates, "Random candidates per query")->capture_default_str();
+  sub->add_option("--solver", a->solver, "discrete or average")->capture_default_str();
+  sub->add_option("--colour-histogram", a->o.colourHistogramWeight, "Colour histogram re-weighting lambda")
+      ->capture_default_str();
+  sub->add_option("--index-histogram", a->o.indexHistogramWeight, "Index histogram re-weighting lambda")
+      ->capture_default_str();
+  sub->add_flag("--no-histogram-transfer", a->noHistogramTransfer, "No CDF histogram transfer per iteration");
+  sub->add_option("--feature-weight", a->o.featureWeight, "Weight of the feature channel")->capture_default_str();
+  sub->add_option("--axes", a->axes, "Slice orientations constrained (letters of xyz)")->capture_default_str();
+  sub->callback([a] { run(*a); });
+}
+
+}  // namespace anatex::cli

@@ -1,0 +1,53 @@
+#pragma once
+// The whole model-coordinates stage in one call (what `anatex coords` and `anatex run`
+// use): X2U map (from an m-rep by scan conversion, or from a label map), frames,
+// material regions with the transition field, and du streamlines.
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "anatex/coords/frames.h"
+#include "anatex/coords/label_coords.h"
+#include "anatex/coords/regions.h"
+#include "anatex/coords/scan_convert.h"
+#include "anatex/coords/streamlines.h"
+#include "anatex/core/mesh.h"
+#include "anatex/medial/mrep.h"
+
+namespace anatex {
+
+struct CoordsOptions {
+  ScanOptions scan;
+  LabelCoordsOptions label;
+  FrameOptions frames;
+  RegionOptions regions;
+  bool regionsFromModel = true;  // use the m-rep's RegionHint when it has one
+  StreamlineOptions streamlines;
+  bool computeStreamlines = true;
+  void validate() const;
+};
+
+struct ModelCoordinates {
+  CoordinateField field;
+  Frames frames;
+  Regions regions;
+  RegionOptions regionsUsed;
+  Polylines streamlines;
+  nlohmann::json figures;  // coverage, overlap and hole counts, tau range, frame and region figures
+  std::vector<std::pair<std::string, double>> stageSeconds;
+};
+
+// From an m-rep on `grid`. `target` (optional, on `grid`): the voxels that must get
+// coordinates (e.g. the structure's label). Throws anatex::Error (naming `source`) when
+// the model is illegal (medial/legality.h) or does not meet the grid.
+ModelCoordinates coordinatesFromMRep(const MRep& model, const std::string& source, const Grid& grid,
+                                     const MaskVolume* target, const CoordsOptions& options = {},
+                                     const Progress& progress = {});
+
+// From a binary label map (coords/label_coords.h).
+ModelCoordinates coordinatesFromLabel(const MaskVolume& mask, const CoordsOptions& options = {},
+                                      const Progress& progress = {});
+
+}  // namespace anatex

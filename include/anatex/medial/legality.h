@@ -1,0 +1,39 @@
+#pragma once
+// Legality of an m-rep's interpolated spokes (medial-coordinates.md section 9).
+//
+// The continuous condition (Damon 2003; Siddiqi & Pizer 2008, ch. 3) is
+// det(I - tau r S_rad) > 0 for tau in [0, 1]: spokes must not cross before they reach
+// the boundary. We check its discrete form on the spoke lattice: for each sheet
+// triangle of each side and tau in {0, 1/8, ..., 1}, the signed volume
+//     J(tau) = det[b1 - b0, b2 - b0, (S0 + S1 + S2)/3],   b_i = p_i + tau S_i
+// must keep the sign it has at tau = 0 (a sign change means neighbouring spokes crossed:
+// the Jacobian of (u, v, tau) -> x is non-positive there), and that sign must be the
+// majority sign of the side (otherwise the spoke points through the medial sheet).
+// Triangles whose J(0) is within 1e-6 of zero relative to their size (spokes tangent to
+// the sheet, as at an ellipsoid's rim) are skipped.
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "anatex/medial/mrep.h"
+
+namespace anatex {
+
+struct LegalityIssue {
+  double u = 0, v = 0, tau = 0;  // where (model coordinates) the first failure was seen
+  int side = 0;
+  std::string what;              // "spokes cross" or "spoke on the wrong side of the sheet"
+};
+
+struct LegalityReport {
+  bool legal = true;
+  std::size_t trianglesChecked = 0;
+  std::size_t failures = 0;
+  std::vector<LegalityIssue> issues;  // the first 20
+  // "spokes cross at u=0.42 v=0.10 tau=0.75 (side 0); 12 failing triangles"
+  std::string summary() const;
+};
+
+LegalityReport checkLegality(const MRep& m, int cellSubdivision = 4);
+
+}  // namespace anatex

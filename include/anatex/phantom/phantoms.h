@@ -1,0 +1,53 @@
+#pragma once
+// Phantoms with known answers: an m-rep, its label map and a CT-like volume.
+//
+//  * "ellipsoid": the analytic ellipsoid s-rep (phantom/ellipsoid.h) with semi-axes
+//    `axes` (A >= B > C, mm) along world x, y, z, centred at the origin; the label is the
+//    analytic interior (x/A)^2 + (y/B)^2 + (z/C)^2 <= 1 at the voxel centres.
+//  * "scm": a sternocleidomastoid-like muscle: a long spindle (half-length 70 mm, 15 mm
+//    wide, 9 mm thick) bent along a gentle arc (radius 160 mm) and twisted by 40 degrees
+//    end to end; its two ends (u < 0.15, u > 0.85) are tendon regions (RegionHint "u").
+//  * "mandible": a U-shaped bone plate (arc length 150 mm, 28 mm high, 10 mm thick)
+//    curved around the chin in the axial plane; layered bone (RegionHint "tau" 0.5, 0.7).
+//  * "thyroid": two lobes (45 mm tall) joined by a thin isthmus in front of the trachea,
+//    one figure bent into a U in the coronal plane and bowed forwards; no regions.
+// The bent phantoms are the ellipsoid s-rep of their size mapped through a smooth
+// bending map Phi (centreline with a twisting frame); atoms go to Phi(x) and spoke tips
+// to Phi(x + r U). Their label is the scan conversion of their own m-rep.
+// The CT (int16, HU) has air (-1000) outside an elliptic body cylinder of soft tissue
+// (40 HU), the structure in it (muscle 60, gland 90, bone: 250 marrow / 700 / 1300 HU
+// by tau region), plus seeded Gaussian noise (sigma 12 HU): deterministic for a seed.
+// World coordinates are LPS mm; the grid covers the structure plus `margin` mm.
+#include <string>
+#include <vector>
+
+#include "anatex/core/progress.h"
+#include "anatex/core/volume.h"
+#include "anatex/medial/mrep.h"
+#include "anatex/phantom/ellipsoid.h"
+
+namespace anatex {
+
+struct PhantomOptions {
+  std::string shape = "ellipsoid";  // ellipsoid, scm, mandible, thyroid
+  EllipsoidAxes axes{40, 25, 15};   // ellipsoid only
+  double spacing = 1.0;             // mm, isotropic
+  double margin = 10.0;             // mm around the structure
+  std::uint64_t seed = 1;
+  void validate() const;            // errors name the shape argument, --axes, --spacing, --margin
+};
+
+std::vector<std::string> phantomShapes();
+
+struct Phantom {
+  MRep model;
+  MaskVolume label;
+  Volume<std::int16_t> ct;
+};
+
+// The m-rep alone (cheap).
+MRep phantomModel(const PhantomOptions& options);
+// The m-rep, its label map and the CT.
+Phantom makePhantom(const PhantomOptions& options, const Progress& progress = {});
+
+}  // namespace anatex

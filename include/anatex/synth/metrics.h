@@ -1,0 +1,74 @@
+#pragma once
+// Quality figures of a solid texture against its 2-D exemplar(s), the ones the
+// literature compares solids by (docs/synthesis.md, "Metrics"). Every figure is given
+// for neighbourhoods of taps x taps samples at tap spacings 1, 2 and 4 pixels/voxels.
+//
+//  * energy (Kopf et al. 2007, eq. 1): for sampled slice neighbourhoods s, the distance
+//    to the nearest exemplar neighbourhood e (PCA + ANN, eps = annEps), reported as the
+//    mean RMS per-tap distance sqrt(||s - e||^2 / (taps^2 C)) in 8-bit units, for the three
+//    axis slices and three 45-degree oblique slices (normals (1,1,0), (1,0,1), (0,1,1)).
+//    With frames, "axis" and "oblique" directions are taken in each voxel's local frame.
+//  * histogram: per-channel mean and standard deviation of the solid (inside the mask)
+//    and of the exemplar, their relative deviations in percent, and the L1 distance
+//    between their 32-bin normalised histograms (0 = equal, 2 = disjoint).
+//  * completeness (Simakov et al. 2008, "Summarizing visual data using bidirectional
+//    similarity", CVPR): the mean distance (same units) from sampled exemplar
+//    neighbourhoods to their nearest sampled slice neighbourhood; and the exemplar's own
+//    figure, each exemplar neighbourhood against its nearest non-overlapping one
+//    (Chebyshev offset >= taps * spacing); ratio = solid / own (about 1 is good).
+//  * spectrum: ||Cov_s - Cov_e||_F / ||Cov_e||_F of the neighbourhood vectors (the patch
+//    covariance, equivalently the local power spectrum), for axis and oblique slices.
+//  * coverage: the fraction of exemplar pixels covered by the matched exemplar
+//    neighbourhoods of the axis-slice samples, and the most-covered pixel's count over
+//    the mean count (1 = perfectly uniform).
+//
+// Slices are oriented as in synth.h: the slice orthogonal to x maps exemplar columns to
+// y and rows to z, orthogonal to y columns to x and rows to z, orthogonal to z columns to
+// x and rows to y. Obliques use the exemplars of x, z and z. Sampling is trilinear at
+// continuous positions, clamped at the volume border (wrapped when periodic).
+// Randomness (the sample positions) is keyed on the seed: results are deterministic.
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "anatex/core/image2d.h"
+#include "anatex/core/progress.h"
+#include "anatex/core/volume.h"
+#include "anatex/synth/synth.h"
+
+namespace anatex::synth {
+
+// A solid as float channels (8-bit units), voxel-major: values[(linear) * channels + c].
+struct SolidSamples {
+  Index3 size{0, 0, 0};
+  int channels = 0;
+  std::vector<float> values;
+};
+SolidSamples toSamples(const Volume<std::uint8_t>& v);
+SolidSamples toSamples(const Volume<RGB8>& v);
+
+struct MetricsOptions {
+  std::vector<int> spacings = {1, 2, 4};
+  int taps = 8;
+  int samplesPerOrientation = 3000;  // slice neighbourhoods sampled per orientation
+  int exemplarSamples = 1500;        // exemplar neighbourhoods for completeness
+  double r = 0.8;
+  int exemplarSize = 128;            // --exemplar-size: as synthesis (0: keep)
+  bool periodic = false;             // sample the solid with wrap-around
+  float annEps = 0.5f;
+  double pcaVariance = 0.95;
+  int pcaMaxDims = 32;
+  std::uint64_t seed = 1;
+  void validate() const;  // throws anatex::Error naming the flag
+};
+
+// exemplars[i]: the exemplar for slices orthogonal to axis i (may all be the same).
+// mask: optional, solid-sized; samples only centres inside it. frames: optional,
+// solid-sized index-space frames (framesToIndexSpace).
+nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const Image2D*, 3>& exemplars,
+                              const MetricsOptions& options, const Volume<std::uint8_t>* mask = nullptr,
+                              const Volume<Mat3f>* frames = nullptr, const Progress& progress = {});
+
+}  // namespace anatex::synth

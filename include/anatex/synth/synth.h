@@ -1,0 +1,168 @@
+#pragma once
+// Solid texture synthesis from 2-D exemplars by texture optimisation.
+//
+// The algorithm is Kopf et al. 2007, "Solid texture synthesis from 2D exemplars"
+// (SIGGRAPH), section 3, with the texture optimisation of Kwatra et al. 2005
+// ("Texture optimization for example-based synthesis", SIGGRAPH):
+//   E(S) = sum_{v in V+} sum_{i in {x,y,z}} || s_{v,i} - e_{v,i} ||^r        (Kopf eq. 1)
+// s_{v,i}: the N x N neighbourhood of voxel v in the slice orthogonal to axis i;
+// e_{v,i}: its nearest exemplar neighbourhood; V+: centres whose two in-plane
+// coordinates are even ("step 2"). Per level and iteration:
+//  1. search: e_{v,i} for every centre, either by PCA + ANN over all exemplar anchors
+//     (Kopf) or by k-coherence candidates (Tong et al. 2002; Chen & Wang 2010,
+//     "High quality solid texture synthesis using position and index histogram
+//     matching", Visual Computer 26(4)): the matches of the neighbouring centres,
+//     shifted, plus their k most similar exemplar anchors, plus random anchors,
+//     compared in PCA space;
+//  2. optimisation (IRLS): every voxel becomes the weighted mean of the exemplar values
+//     that the overlapping matched neighbourhoods give it, weights
+//     w = ||s - e||^(r - 2) (Kopf eq. 3), re-weighted by the colour histogram and the
+//     index (exemplar usage) histogram (Kopf section 4):
+//       w' = w / (1 + lambda_c * sum_ch max(0, Hs(b_ch)/He(b_ch) - 1)
+//                   + lambda_i * max(0, Us(p)/Ue(p) - 1))
+//     (the excess of the contributed value's bin and of its exemplar pixel p, relative
+//     to the exemplar's, not absolute: the absolute form of Kopf's text is tiny for
+//     normalised histograms). Solver::Discrete instead gives the voxel the overlapping
+//     contribution nearest to that weighted mean (a Chen & Wang-style discrete solver
+//     that does not blur);
+//  3. optionally a per-channel CDF histogram transfer of the solid to the exemplar's
+//     (as the Prieto et al. 2012 re-implementation does after every iteration).
+// Coarse to fine over `levels` pyramid levels (solid size n / 2^(levels-1-l), exemplar
+// pyramid by pyramidDown()); the coarsest level starts from random exemplar pixels,
+// finer ones from the coarser matches upsampled (coherent upsampling: anchor 2p + offset).
+//
+// Axes and slices: the solid has voxel index (i, j, k) = (x, y, z), i fastest. The slice
+// orthogonal to axis x spans (y, z) and maps exemplar columns to y and rows to z; the
+// slice orthogonal to y maps columns to x and rows to z; orthogonal to z, columns to x
+// and rows to y. So exemplar rows run along z in the two vertical slices.
+//
+// Determinism: all randomness comes from core/random.h keyed on (seed, level, iteration,
+// axis, centre, draw); every parallel loop writes only its own voxels/centres; sums are
+// reduced in index order. The same options give the same bytes at any thread count.
+//
+// Values are 8-bit units (0..255), in float while synthesising; output RGB8 or gray.
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "anatex/core/image2d.h"
+#include "anatex/core/progress.h"
+#include "anatex/core/volume.h"
+#include "anatex/synth/neighbourhood.h"
+
+namespace anatex::synth {
+
+// A 3x3 rotation, column-major: columns 0, 1, 2 are the unit directions (in voxel index
+// space, not world) that replace the index axes x, y, z when the slice neighbourhoods of
+// a voxel are sampled. Identity = axis-aligned Kopf.
+using Mat3f = std::array<float, 9>;
+
+enum class SearchMode { KCoherence, Ann };
+enum class Solver { Average, Discrete, Best };
+
+// One exemplar for one slice orientation.
+struct Exemplar {
+  Image2D image;                    // gray (1) or RGB (3); RGBA's alpha is dropped
+  std::optional<Image2D> feature;   // binary feature mask (same size) -> signed distance channel
+  std::optional<FloatImage> transition;  // per-pixel transition value e_t (guided stage), same size
+};
+
+// Per-voxel hooks for the guided stage (issue 4). Every member is optional; all volumes
+// must have the solid's size (checked in validate()).
+struct Guidance {
+  // Per-voxel neighbourhood frame (see Mat3f): slice neighbourhoods are sampled along the
+  // frame's columns with trilinear interpolation, in the search and in the optimisation.
+  const Volume<Mat3f>* frames = nullptr;
+  // Synthesise only these voxels (non-zero); the solver also updates a margin of
+  // taps/2 voxels around them so that their neighbourhoods are synthesised too. Voxels
+  // outside mask + margin keep the initial random values; the output is 0 there.
+  const Volume<std::uint8_t>* mask = nullptr;
+  // Candidate restriction (Kabul et al. 2010, eq. 2): an exemplar anchor p is a candidate
+  // at voxel w only when |transitionValue(w) - e_t(p)| < transitionThreshold, with e_t the
+  // exemplar's `transition` image. Needs Exemplar::transition on every used exemplar.
+  const Volume<float>* transitionValue = nullptr;
+  float transitionThreshold = 0.1f;
+  // A general predicate, applied after the transition test: (voxel linear index, axis,
+  // exemplar pixel x, y at the finest level, scaled for coarser levels) -> allowed.
+  std::function<bool(std::size_t voxel, int axis, int x, int y)> candidateAllowed;
+};
+
+struct SynthOptions {
+  int size = 64;            // --size: solid edge length in voxels (cube); multiple of 2^levels
+  bool periodic = false;    // --periodic: toroidal (tileable) domain; else bounded
+  std::uint64_t seed = 1;   // --seed
+  int levels = 3;           // --levels: pyramid levels, coarse to fine
+  std::vector<int> iterations = {6, 4, 3};  // --iterations: per level, coarse first
+  int taps = 8;             // --taps: neighbourhood N (N x N), even
+  double r = 0.8;           // --r: robust exponent of the energy (IRLS)
+  int exemplarSize = 128;   // --exemplar-size: exemplars are box-downsampled so that the
+                            //   longer side is at most this (0: keep)
+  double pcaVariance = 0.95;  // --pca-variance
+  int pcaMaxDims = 32;        // --pca-max-dims
+  SearchMode search = SearchMode::KCoherence;  // --search kcoherence|ann
+  int annLevels = 1;        // --ann-levels: the coarsest this many levels use full ANN search
+  float annEps = 1.0f;      // --ann-eps
+  int coherenceK = 4;       // --coherence-k: k-coherence set size
+  int randomCandidates = 2; // --random-candidates: random anchors per query (k-coherence)
+  Solver solver = Solver::Discrete;  // --solver average|discrete
+  double colourHistogramWeight = 1.0;  // --colour-histogram: lambda_c (0: off)
+  double indexHistogramWeight = 1.0;   // --index-histogram: lambda_i (0: off)
+  int histogramBins = 16;              // colour histogram bins per channel
+  bool histogramTransfer = true;       // --no-histogram-transfer turns off step 3
+  double featureWeight = 1.0;          // --feature-weight: weight of the signed-distance
+                                       //   channel (its values are distance * 255 / taps * w)
+  std::array<bool, 3> axes = {true, true, true};  // --axes: slice orientations constrained
+
+  // Throws anatex::Error naming the CLI flag of the first invalid option.
+  void validate() const;
+};
+
+// Energy record of one iteration: mean over centres and axes of the RMS per-tap distance
+// sqrt(||s - e||^2 / (N^2 C)) (8-bit units, all channels incl. the feature), measured on
+// the matches found by that iteration's search, before its optimisation.
+struct IterationRecord {
+  int level = 0, iteration = 0, size = 0;
+  double energy = 0;          // as above
+  double kopfEnergy = 0;      // mean ||s - e||^r per centre (Kopf eq. 1 / #terms)
+  double seconds = 0;
+};
+
+struct SynthResult {
+  Volume<std::uint8_t> gray;  // when the exemplars are gray (channels == 1)
+  Volume<RGB8> rgb;           // when they are RGB
+  int channels = 0;           // 1 or 3
+  std::vector<IterationRecord> iterations;
+  // Exemplar usage at the finest level (per exemplar axis): fraction of exemplar pixels
+  // covered by a matched neighbourhood, and max coverage / mean coverage.
+  std::array<double, 3> coverage{0, 0, 0}, maxUse{0, 0, 0};
+  nlohmann::json stages;      // seconds per stage: "exemplars", "level0", ...
+  std::array<int, 3> pcaDims{0, 0, 0};  // finest level, per axis
+  std::array<int, 2> exemplarSize{0, 0};  // width, height used (finest)
+  nlohmann::json toJson() const;   // iterations, coverage, stages
+};
+
+// exemplars[i]: the exemplar for slices orthogonal to axis i; all must have the same
+// channel count. Axes with options.axes[i] == false are not constrained and need no
+// exemplar. Throws anatex::Error for invalid input; anatex::Cancelled via progress.
+SynthResult synthesize(const std::array<const Exemplar*, 3>& exemplars, const SynthOptions& options,
+                       const Guidance& guidance = {}, const Progress& progress = {});
+
+// Convenience: one exemplar for all three orientations.
+SynthResult synthesize(const Exemplar& exemplar, const SynthOptions& options,
+                       const Guidance& guidance = {}, const Progress& progress = {});
+
+// Converts world LPS frame vectors (du, dv, dtau per voxel, e.g. coords/frames.h) to the
+// index-space Mat3f that Guidance::frames and the metrics take: each column is
+// grid.direction^T * w / spacing, normalised (a unit step in voxel index space). Zero
+// vectors (outside a mask) give the identity.
+Volume<Mat3f> framesToIndexSpace(const Volume<Vec3f>& du, const Volume<Vec3f>& dv, const Volume<Vec3f>& dtau);
+
+// The exemplar as synthesis uses it (downsampled to options.exemplarSize), 8-bit.
+Image2D preparedExemplar(const Image2D& image, int exemplarSize);
+
+}  // namespace anatex::synth

@@ -1,0 +1,74 @@
+#include "anatex/medial/legality.h"
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "anatex/coords/coordinate_field.h"
+#include "anatex/medial/interpolate.h"
+
+namespace anatex {
+
+std::string LegalityReport::summary() const {
+  if (legal) return fmt::format("legal ({} lattice triangles checked)", trianglesChecked);
+  const auto& f = issues.front();
+  return fmt::format("{} at u={:.3f} v={:.3f} tau={:.3f} (side {}); {} failing lattice triangles", f.what, f.u,
+                     f.v, f.tau, f.side, failures);
+}
+
+LegalityReport checkLegality(const MRep& m, int n) {
+  SpokeLattice L = buildSpokeLattice(m, n, 2);
+  LegalityReport rep;
+  auto det = [&](const std::array<int, 3>& t, double tau) {
+    const auto &A = L.nodes[t[0]], &B = L.nodes[t[1]], &C = L.nodes[t[2]];
+    Vec3 b0 = A.p + tau * A.S, b1 = B.p + tau * B.S, b2 = C.p + tau * C.S;
+    Vec3 S = (A.S + B.S + C.S) / 3.0;
+    return (b1 - b0).cross(b2 - b0).dot(S);
+  };
+  auto scaleOf = [&](const std::array<int, 3>& t) {
+    const auto &A = L.nodes[t[0]], &B = L.nodes[t[1]], &C = L.nodes[t[2]];
+    double e = std::max((B.p - A.p).norm(), (C.p - A.p).norm());
+    double s = (A.S.norm() + B.S.norm() + C.S.norm()) / 3.0;
+    return e * e * s;
+  };
+  // majority sign per side
+  long votes[2] = {0, 0};
+  for (std::size_t k = 0; k < L.triangles.size(); ++k) {
+    int side = L.trianglePart[k] == PartSide0 ? 0 : L.trianglePart[k] == PartSide1 ? 1 : -1;
+    if (side < 0) continue;
+    double d = det(L.triangles[k], 0.0);
+    if (std::abs(d) > 1e-6 * scaleOf(L.triangles[k])) votes[side] += d > 0 ? 1 : -1;
+  }
+  auto record = [&](const std::array<int, 3>& t, int side, double tau, const char* what) {
+    ++rep.failures;
+    if (rep.issues.size() < 20) {
+      const auto &A = L.nodes[t[0]], &B = L.nodes[t[1]], &C = L.nodes[t[2]];
+      rep.issues.push_back({(A.u + B.u + C.u) / 3.0, (A.v + B.v + C.v) / 3.0, tau, side, what});
+    }
+  };
+  for (std::size_t k = 0; k < L.triangles.size(); ++k) {
+    int side = L.trianglePart[k] == PartSide0 ? 0 : L.trianglePart[k] == PartSide1 ? 1 : -1;
+    if (side < 0) continue;
+    const auto& t = L.triangles[k];
+    ++rep.trianglesChecked;
+    double scale = scaleOf(t);
+    double d0 = det(t, 0.0);
+    if (std::abs(d0) <= 1e-6 * scale) continue;
+    if (votes[side] != 0 && (d0 > 0) != (votes[side] > 0)) {
+      record(t, side, 0.0, "spoke on the wrong side of the sheet");
+      continue;
+    }
+    for (int q = 1; q <= 8; ++q) {
+      double tau = q / 8.0;
+      double d = det(t, tau);
+      if (d * d0 <= 0 || std::abs(d) < 1e-9 * scale) {
+        record(t, side, tau, "spokes cross");
+        break;
+      }
+    }
+  }
+  rep.legal = rep.failures == 0;
+  return rep;
+}
+
+}  // namespace anatex

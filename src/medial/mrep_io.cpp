@@ -1,0 +1,673 @@
+// Readers and writer for m-rep files (contract in include/anatex/medial/mrep_io.h,
+// formats in docs/formats.md). All geometry ends up in world LPS millimetres.
+#include "anatex/medial/mrep_io.h"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <numbers>
+#include <sstream>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+#include "anatex/core/error.h"
+#include "anatex/io/report.h"
+
+namespace anatex {
+
+using nlohmann::json;
+
+namespace {
+
+// ------------------------------------------------------------------ shared helpers
+
+bool endsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+// LPS <-> RAS: negate x and y (the same map both ways).
+Vec3 flipXY(const Vec3& v) { return {-v[0], -v[1], v[2]}; }
+
+std::string typeName(const json& j) { return j.type_name(); }
+
+// ------------------------------------------------------------------ JSON field access
+// Every accessor takes the dotted path of the value for the error message.
+
+const json& member(const json& obj, const char* key, const std::string& src, const std::string& path) {
+  if (!obj.is_object()) fail("{}: {}: expected an object, got {}", src, path, typeName(obj));
+  auto it = obj.find(key);
+  if (it == obj.end()) fail("{}: {}: missing field \"{}\"", src, path.empty() ? std::string("(top level)") : path, key);
+  return *it;
+}
+
+std::string join(const std::string& path, const std::string& key) { return path.empty() ? key : path + "." + key; }
+
+double number(const json& j, const std::string& src, const std::string& path) {
+  if (!j.is_number()) fail("{}: {}: expected a number, got {}", src, path, typeName(j));
+  const double v = j.get<double>();
+  if (!std::isfinite(v)) fail("{}: {}: not a finite number", src, path);
+  return v;
+}
+
+int integer(const json& j, const std::string& src, const std::string& path) {
+  if (!j.is_number_integer()) fail("{}: {}: expected an integer, got {}", src, path, typeName(j));
+  const auto v = j.get<long long>();
+  if (v < 0 || v > 1000000) fail("{}: {}: {} is out of range", src, path, v);
+  return static_cast<int>(v);
+}
+
+std::string text(const json& j, const std::string& src, const std::string& path) {
+  if (!j.is_string()) fail("{}: {}: expected a string, got {}", src, path, typeName(j));
+  return j.get<std::string>();
+}
+
+Vec3 vec3(const json& j, const std::string& src, const std::string& path) {
+  if (!j.is_array() || j.size() != 3) fail("{}: {}: expected 3 numbers", src, path);
+  Vec3 v;
+  for (int k = 0; k < 3; ++k) {
+    if (!j[k].is_number()) fail("{}: {}: expected 3 numbers", src, path);
+    v[k] = j[k].get<double>();
+    if (!std::isfinite(v[k])) fail("{}: {}: not a finite number", src, path);
+  }
+  return v;
+}
+
+void checkUnit(const Vec3& U, const std::string& src, const std::string& path) {
+  const double n = U.norm();
+  if (std::abs(n - 1.0) > 1e-3) fail("{}: {}: direction is not unit (|U| = {:.6g})", src, path, n);
+}
+
+void checkRadius(double r, const std::string& src, const std::string& path) {
+  if (!(r > 0.0)) fail("{}: {}: r = {:.6g} must be > 0", src, path, r);
+}
+
+// ------------------------------------------------------------------ .mrep.json
+
+constexpr const char* kFormat = "anatex-mrep";
+constexpr int kVersion = 1;
+
+Spoke readSpokeJson(const json& j, bool ras, const std::string& src, const std::string& path) {
+  Spoke s;
+  s.U = vec3(member(j, "U", src, path), src, join(path, "U"));
+  if (ras) s.U = flipXY(s.U);
+  checkUnit(s.U, src, join(path, "U"));
+  s.r = number(member(j, "r", src, path), src, join(path, "r"));
+  checkRadius(s.r, src, join(path, "r"));
+  return s;
+}
+
+json writeVec(const Vec3& v) { return json::array({v[0], v[1], v[2]}); }
+
+json writeSpokeJson(const Spoke& s) { return json{{"U", writeVec(s.U)}, {"r", s.r}}; }
+
+// ------------------------------------------------------------------ .srep.json
+
+struct SRepSpoke {
+  Vec3 base, U;
+  double r;
+};
+
+Vec3 readTaggedVec(const json& j, const std::string& src, const std::string& path) {
+  const std::string cs = text(member(j, "CoordinateSystem", src, path), src, join(path, "CoordinateSystem"));
+  const Vec3 v = vec3(member(j, "Value", src, path), src, join(path, "Value"));
+  if (cs == "LPS") return v;
+  if (cs == "RAS") return flipXY(v);
+  fail("{}: {}: CoordinateSystem \"{}\" must be \"LPS\" or \"RAS\"", src, join(path, "CoordinateSystem"), cs);
+}
+
+SRepSpoke readSRepSpoke(const json& j, const std::string& src, const std::string& path) {
+  if (!j.is_object()) fail("{}: {}: expected an object, got {}", src, path, typeName(j));
+  SRepSpoke s;
+  s.base = readTaggedVec(member(j, "SkeletalPoint", src, path), src, join(path, "SkeletalPoint"));
+  const Vec3 d = readTaggedVec(member(j, "Direction", src, path), src, join(path, "Direction"));
+  s.r = d.norm();
+  if (!(s.r > 0.0)) fail("{}: {}: zero-length direction (the length is the radius, r must be > 0)", src, join(path, "Direction"));
+  s.U = d / s.r;
+  return s;
+}
+
+// Reads Skeleton[rows][cols] into m (m.rows, m.cols, m.topology already set).
+void readSkeleton(const json& skel, MRep& m, const std::string& src, const std::string& key) {
+  const std::string base = key + ".Skeleton";
+  if (!skel.is_array()) fail("{}: {}: expected an array of lines, got {}", src, base, typeName(skel));
+  if (static_cast<int>(skel.size()) != m.rows)
+    fail("{}: {}: has {} entries, expected {}", src, base, skel.size(), m.rows);
+  m.atoms.assign(static_cast<std::size_t>(m.rows) * m.cols, MedialAtom{});
+  for (int i = 0; i < m.rows; ++i) {
+    const json& line = skel[i];
+    const std::string lp = fmt::format("Skeleton[{}]", i);
+    if (!line.is_array()) fail("{}: {}: expected an array, got {}", src, lp, typeName(line));
+    if (static_cast<int>(line.size()) != m.cols)
+      fail("{}: {}: has {} entries, expected {}", src, lp, line.size(), m.cols);
+    for (int j = 0; j < m.cols; ++j) {
+      const json& e = line[j];
+      const std::string ep = fmt::format("Skeleton[{}][{}]", i, j);
+      if (!e.is_object()) fail("{}: {}: expected an object, got {}", src, ep, typeName(e));
+      const SRepSpoke up = readSRepSpoke(member(e, "UpSpoke", src, ep), src, ep + ".UpSpoke");
+      const SRepSpoke down = readSRepSpoke(member(e, "DownSpoke", src, ep), src, ep + ".DownSpoke");
+      const double scale = std::max({1.0, up.r, down.r});
+      if ((up.base - down.base).norm() > 1e-6 * scale)
+        fail("{}: {}.DownSpoke.SkeletalPoint: differs from the UpSpoke's by {:.6g} mm (one skeletal point per atom)",
+             src, ep, (up.base - down.base).norm());
+      MedialAtom& a = m.atom(i, j);
+      a.x = up.base;
+      a.spokes[0] = {up.U, up.r};
+      a.spokes[1] = {down.U, down.r};
+      auto ct = e.find("CrestSpoke");
+      if (m.isCrestAtom(i, j)) {
+        if (ct == e.end()) fail("{}: {}: missing field \"CrestSpoke\" on a crest atom", src, ep);
+        const SRepSpoke c = readSRepSpoke(*ct, src, ep + ".CrestSpoke");
+        a.crest = Spoke{c.U, c.r};
+        if ((c.base - a.x).norm() > 1e-9 * std::max(1.0, a.x.norm())) a.crestBase = c.base;
+      } else if (ct != e.end()) {
+        fail("{}: {}.CrestSpoke: crest spoke on an atom that is not on the crest", src, ep);
+      }
+    }
+  }
+}
+
+// ------------------------------------------------------------------ .m3d registry tree
+
+struct RegNode {
+  std::map<std::string, std::pair<std::string, int>> leaves;  // name -> (value, line)
+  std::map<std::string, std::unique_ptr<RegNode>> blocks;
+  int line = 0;
+};
+
+class RegParser {
+ public:
+  RegParser(const std::string& text, const std::string& src) : t_(text), src_(src) {}
+
+  std::unique_ptr<RegNode> parse() {
+    auto root = std::make_unique<RegNode>();
+    parseItems(*root, "", true);
+    return root;
+  }
+
+ private:
+  const std::string& t_;
+  const std::string& src_;
+  std::size_t p_ = 0;
+  int line_ = 1;
+
+  void skipSpaceAndComments() {
+    while (p_ < t_.size()) {
+      const char c = t_[p_];
+      if (c == '\n') {
+        ++line_;
+        ++p_;
+      } else if (std::isspace(static_cast<unsigned char>(c))) {
+        ++p_;
+      } else if (c == '#' || (c == '/' && p_ + 1 < t_.size() && t_[p_ + 1] == '/')) {
+        while (p_ < t_.size() && t_[p_] != '\n') ++p_;
+      } else {
+        break;
+      }
+    }
+  }
+
+  // Items until '}' (or end of text at top level).
+  void parseItems(RegNode& node, const std::string& path, bool top) {
+    for (;;) {
+      skipSpaceAndComments();
+      if (p_ >= t_.size()) {
+        if (top) return;
+        fail("{}: line {}: unexpected end of file inside block '{}' (missing '}}')", src_, line_, path);
+      }
+      if (t_[p_] == '}') {
+        if (top) fail("{}: line {}: unmatched '}}'", src_, line_);
+        ++p_;
+        return;
+      }
+      // A key: everything up to '{' or '=' (whitespace removed, so "ux [0]" reads as "ux[0]").
+      const int keyLine = line_;
+      std::string key;
+      while (p_ < t_.size() && t_[p_] != '{' && t_[p_] != '=' && t_[p_] != ';' && t_[p_] != '}') {
+        if (t_[p_] == '\n') ++line_;
+        if (!std::isspace(static_cast<unsigned char>(t_[p_]))) key += t_[p_];
+        ++p_;
+      }
+      if (p_ >= t_.size())
+        fail("{}: line {}: unexpected end of file after '{}'", src_, keyLine, key);
+      if (key.empty()) fail("{}: line {}: expected a key before '{}'", src_, line_, t_[p_]);
+      const std::string full = path.empty() ? key : path + "." + key;
+      if (t_[p_] == '{') {
+        ++p_;
+        if (node.blocks.count(key) || node.leaves.count(key))
+          fail("{}: line {}: duplicate key '{}'", src_, keyLine, full);
+        auto child = std::make_unique<RegNode>();
+        child->line = keyLine;
+        parseItems(*child, full, false);
+        node.blocks.emplace(key, std::move(child));
+      } else if (t_[p_] == '=') {
+        ++p_;
+        std::string value;
+        bool quoted = false;
+        skipInlineSpace();
+        if (p_ < t_.size() && t_[p_] == '"') {
+          quoted = true;
+          ++p_;
+          while (p_ < t_.size() && t_[p_] != '"') {
+            if (t_[p_] == '\n') ++line_;
+            value += t_[p_++];
+          }
+          if (p_ >= t_.size()) fail("{}: line {}: unterminated string for '{}'", src_, keyLine, full);
+          ++p_;
+        }
+        while (p_ < t_.size() && t_[p_] != ';' && t_[p_] != '}' && t_[p_] != '{') {
+          if (t_[p_] == '\n') ++line_;
+          if (!quoted) value += t_[p_];
+          ++p_;
+        }
+        if (p_ >= t_.size())
+          fail("{}: line {}: unexpected end of file in the value of '{}' (truncated?)", src_, keyLine, full);
+        if (t_[p_] != ';') fail("{}: line {}: '{}': expected ';' after the value", src_, keyLine, full);
+        ++p_;
+        if (!quoted) {
+          while (!value.empty() && std::isspace(static_cast<unsigned char>(value.back()))) value.pop_back();
+        }
+        if (node.blocks.count(key) || node.leaves.count(key))
+          fail("{}: line {}: duplicate key '{}'", src_, keyLine, full);
+        node.leaves.emplace(key, std::make_pair(value, keyLine));
+      } else {
+        fail("{}: line {}: '{}': expected '=' or '{{'", src_, keyLine, full);
+      }
+    }
+  }
+
+  void skipInlineSpace() {
+    while (p_ < t_.size() && t_[p_] != '\n' && std::isspace(static_cast<unsigned char>(t_[p_]))) ++p_;
+  }
+};
+
+// Typed access to a registry block; `where` prefixes error messages ("primitive[1][3]").
+class Reg {
+ public:
+  Reg(const RegNode& n, std::string where, const std::string& src) : n_(n), where_(std::move(where)), src_(src) {}
+
+  bool has(const std::string& k) const { return n_.leaves.count(k) > 0; }
+  bool hasBlock(const std::string& k) const { return n_.blocks.count(k) > 0; }
+  const RegNode* block(const std::string& k) const {
+    auto it = n_.blocks.find(k);
+    return it == n_.blocks.end() ? nullptr : it->second.get();
+  }
+  const RegNode& node() const { return n_; }
+
+  std::string str(const std::string& k) const {
+    auto it = n_.leaves.find(k);
+    if (it == n_.leaves.end()) fail("{}: {}: missing {}", src_, where_, k);
+    return it->second.first;
+  }
+  double num(const std::string& k) const {
+    auto it = n_.leaves.find(k);
+    if (it == n_.leaves.end()) fail("{}: {}: missing {}", src_, where_, k);
+    return parseNumber(it->second.first, k, it->second.second);
+  }
+  double num(const std::string& k, double dflt) const { return has(k) ? num(k) : dflt; }
+  int integer(const std::string& k) const {
+    const double v = num(k);
+    if (v != std::floor(v) || v < 0 || v > 1e6)
+      fail("{}: {}: {} = {} is not a non-negative integer", src_, where_, k, str(k));
+    return static_cast<int>(v);
+  }
+  const std::string& where() const { return where_; }
+
+ private:
+  const RegNode& n_;
+  std::string where_;
+  const std::string& src_;
+
+  double parseNumber(const std::string& s, const std::string& k, int line) const {
+    double v = 0;
+    const char* b = s.data();
+    const char* e = s.data() + s.size();
+    if (!s.empty() && *b == '+') ++b;
+    auto [ptr, ec] = std::from_chars(b, e, v);
+    if (s.empty() || ec != std::errc() || ptr != e || !std::isfinite(v))
+      fail("{}: {}: {} = '{}' is not a number (line {})", src_, where_, k, s, line);
+    return v;
+  }
+};
+
+struct M3dTransform {
+  double scale = 1.0;
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
+  Vec3 translation = Vec3::Zero();
+};
+
+Eigen::Quaterniond readQuaternion(const Reg& r, const std::string& src, const char* w, const char* x, const char* y,
+                                  const char* z) {
+  Eigen::Quaterniond q(r.num(w), r.num(x), r.num(y), r.num(z));
+  const double n = q.norm();
+  if (!(n > 1e-12)) fail("{}: {}: zero quaternion ({} {} {} {})", src, r.where(), w, x, y, z);
+  q.coeffs() /= n;
+  return q;
+}
+
+}  // namespace
+
+// ==================================================================== .mrep.json
+
+MRep parseMRepJson(const json& j, const std::string& src) {
+  if (!j.is_object()) fail("{}: expected a JSON object at the top level, got {}", src, typeName(j));
+  const std::string format = text(member(j, "format", src, ""), src, "format");
+  if (format != kFormat) fail("{}: format: \"{}\" is not \"{}\"", src, format, kFormat);
+  const int version = integer(member(j, "version", src, ""), src, "version");
+  if (version != kVersion) fail("{}: version: {} is not supported (this reader reads version {})", src, version, kVersion);
+
+  bool ras = false;
+  if (auto it = j.find("coordinateSystem"); it != j.end()) {
+    const std::string cs = text(*it, src, "coordinateSystem");
+    if (cs == "RAS") ras = true;
+    else if (cs != "LPS") fail("{}: coordinateSystem: \"{}\" must be \"LPS\" or \"RAS\"", src, cs);
+  }
+  if (auto it = j.find("units"); it != j.end()) {
+    const std::string u = text(*it, src, "units");
+    if (u != "mm") fail("{}: units: \"{}\" is not supported (only \"mm\")", src, u);
+  }
+
+  MRep m;
+  if (auto it = j.find("name"); it != j.end()) m.name = text(*it, src, "name");
+  const std::string topo = text(member(j, "topology", src, ""), src, "topology");
+  if (topo == "quad") m.topology = GridTopology::Quad;
+  else if (topo == "elliptical") m.topology = GridTopology::Elliptical;
+  else fail("{}: topology: \"{}\" must be \"quad\" or \"elliptical\"", src, topo);
+  m.rows = integer(member(j, "rows", src, ""), src, "rows");
+  m.cols = integer(member(j, "cols", src, ""), src, "cols");
+  if (m.rows < 1 || m.cols < 1) fail("{}: rows/cols: grid {} x {} is empty", src, m.rows, m.cols);
+
+  const json& atoms = member(j, "atoms", src, "");
+  if (!atoms.is_array()) fail("{}: atoms: expected an array, got {}", src, typeName(atoms));
+  const std::size_t n = static_cast<std::size_t>(m.rows) * m.cols;
+  if (atoms.size() != n) fail("{}: atoms: has {} entries, expected rows x cols = {}", src, atoms.size(), n);
+  m.atoms.assign(n, MedialAtom{});
+  std::vector<bool> seen(n, false);
+  for (std::size_t k = 0; k < atoms.size(); ++k) {
+    const json& a = atoms[k];
+    std::string p = fmt::format("atoms[{}]", k);
+    if (!a.is_object()) fail("{}: {}: expected an object, got {}", src, p, typeName(a));
+    const int row = integer(member(a, "row", src, p), src, p + ".row");
+    const int col = integer(member(a, "col", src, p), src, p + ".col");
+    if (row >= m.rows || col >= m.cols)
+      fail("{}: {}: (row {}, col {}) is outside the {} x {} grid", src, p, row, col, m.rows, m.cols);
+    const std::size_t idx = static_cast<std::size_t>(row) * m.cols + col;
+    if (seen[idx]) fail("{}: {}: atom (row {}, col {}) appears twice", src, p, row, col);
+    seen[idx] = true;
+    p = fmt::format("atoms[{}] (row {}, col {})", k, row, col);
+    MedialAtom& at = m.atoms[idx];
+    at.x = vec3(member(a, "x", src, p), src, p + ".x");
+    if (ras) at.x = flipXY(at.x);
+    const json& spokes = member(a, "spokes", src, p);
+    if (!spokes.is_array() || spokes.size() != 2) fail("{}: {}.spokes: expected an array of 2 spokes", src, p);
+    for (int s = 0; s < 2; ++s) at.spokes[s] = readSpokeJson(spokes[s], ras, src, fmt::format("{}.spokes[{}]", p, s));
+    auto ct = a.find("crest");
+    if (ct != a.end() && !ct->is_null()) {
+      if (!m.isCrestAtom(row, col)) fail("{}: {}.crest: crest spoke on an atom that is not on the crest", src, p);
+      at.crest = readSpokeJson(*ct, ras, src, p + ".crest");
+      if (auto bt = ct->find("base"); bt != ct->end() && !bt->is_null()) {
+        Vec3 b = vec3(*bt, src, p + ".crest.base");
+        at.crestBase = ras ? flipXY(b) : b;
+      }
+    } else if (m.isCrestAtom(row, col)) {
+      fail("{}: {}: missing field \"crest\" on a border (crest) atom", src, p);
+    }
+  }
+
+  if (auto it = j.find("regions"); it != j.end() && !it->is_null()) {
+    const json& r = *it;
+    m.regions.axis = text(member(r, "axis", src, "regions"), src, "regions.axis");
+    if (m.regions.axis != "tau" && m.regions.axis != "u")
+      fail("{}: regions.axis: \"{}\" must be \"tau\" or \"u\"", src, m.regions.axis);
+    const json& t = member(r, "thresholds", src, "regions");
+    if (!t.is_array()) fail("{}: regions.thresholds: expected an array of numbers", src);
+    for (std::size_t k = 0; k < t.size(); ++k)
+      m.regions.thresholds.push_back(number(t[k], src, fmt::format("regions.thresholds[{}]", k)));
+  }
+  m.validate(src);
+  return m;
+}
+
+json toMRepJson(const MRep& m) {
+  json j;
+  j["format"] = kFormat;
+  j["version"] = kVersion;
+  j["coordinateSystem"] = "LPS";
+  j["units"] = "mm";
+  j["name"] = m.name;
+  j["topology"] = m.topology == GridTopology::Elliptical ? "elliptical" : "quad";
+  j["rows"] = m.rows;
+  j["cols"] = m.cols;
+  json atoms = json::array();
+  for (int i = 0; i < m.rows; ++i) {
+    for (int k = 0; k < m.cols; ++k) {
+      const MedialAtom& a = m.atom(i, k);
+      json ja{{"row", i}, {"col", k}, {"x", writeVec(a.x)},
+              {"spokes", json::array({writeSpokeJson(a.spokes[0]), writeSpokeJson(a.spokes[1])})}};
+      if (a.crest) {
+        json c = writeSpokeJson(*a.crest);
+        if (a.crestBase) c["base"] = writeVec(*a.crestBase);
+        ja["crest"] = std::move(c);
+      }
+      atoms.push_back(std::move(ja));
+    }
+  }
+  j["atoms"] = std::move(atoms);
+  if (!m.regions.axis.empty()) j["regions"] = json{{"axis", m.regions.axis}, {"thresholds", m.regions.thresholds}};
+  return j;
+}
+
+void writeMRepJson(const std::filesystem::path& path, const MRep& m) {
+  m.validate(path.string());
+  writeJson(path, toMRepJson(m));
+}
+
+// ==================================================================== .srep.json
+
+MRep parseSRepJson(const json& j, const std::string& src) {
+  if (!j.is_object()) fail("{}: expected a JSON object at the top level, got {}", src, typeName(j));
+  MRep m;
+  if (auto it = j.find("EllipticalSRep"); it != j.end()) {
+    const json& e = *it;
+    if (!e.is_object()) fail("{}: EllipticalSRep: expected an object, got {}", src, typeName(e));
+    const json& skel = member(e, "Skeleton", src, "EllipticalSRep");
+    if (!skel.is_array() || skel.empty() || !skel[0].is_array())
+      fail("{}: EllipticalSRep.Skeleton: expected an array of lines (arrays of steps)", src);
+    m.topology = GridTopology::Elliptical;
+    m.rows = static_cast<int>(skel.size());
+    m.cols = static_cast<int>(skel[0].size());
+    // CrestPoints and Steps are informative in SlicerSALT; when present they must agree.
+    if (auto c = e.find("CrestPoints"); c != e.end()) {
+      const int L = integer(*c, src, "EllipticalSRep.CrestPoints");
+      if (L != m.rows) fail("{}: EllipticalSRep.CrestPoints: {} but Skeleton has {} lines", src, L, m.rows);
+    }
+    if (auto s = e.find("Steps"); s != e.end()) {
+      const int S = integer(*s, src, "EllipticalSRep.Steps");
+      if (S + 1 != m.cols)
+        fail("{}: EllipticalSRep.Steps: {} but Skeleton[0] has {} entries (expected Steps + 1)", src, S, m.cols);
+    }
+    if (m.rows < 3 || m.cols < 2)
+      fail("{}: EllipticalSRep.Skeleton: {} lines x {} steps; need at least 3 lines and 2 steps", src, m.rows, m.cols);
+    readSkeleton(skel, m, src, "EllipticalSRep");
+    m.name = "EllipticalSRep";
+  } else if (auto it2 = j.find("RectangularGridSRep"); it2 != j.end()) {
+    const json& e = *it2;
+    if (!e.is_object()) fail("{}: RectangularGridSRep: expected an object, got {}", src, typeName(e));
+    const json& skel = member(e, "Skeleton", src, "RectangularGridSRep");
+    if (!skel.is_array() || skel.empty() || !skel[0].is_array())
+      fail("{}: RectangularGridSRep.Skeleton: expected an array of rows (arrays of atoms)", src);
+    m.topology = GridTopology::Quad;
+    m.rows = static_cast<int>(skel.size());
+    m.cols = static_cast<int>(skel[0].size());
+    if (auto r = e.find("Rows"); r != e.end()) {
+      const int R = integer(*r, src, "RectangularGridSRep.Rows");
+      if (R != m.rows) fail("{}: RectangularGridSRep.Rows: {} but Skeleton has {} rows", src, R, m.rows);
+    }
+    if (auto c = e.find("Cols"); c != e.end()) {
+      const int C = integer(*c, src, "RectangularGridSRep.Cols");
+      if (C != m.cols) fail("{}: RectangularGridSRep.Cols: {} but Skeleton[0] has {} entries", src, C, m.cols);
+    }
+    if (m.rows < 2 || m.cols < 2)
+      fail("{}: RectangularGridSRep.Skeleton: grid {} x {}; need at least 2 x 2", src, m.rows, m.cols);
+    readSkeleton(skel, m, src, "RectangularGridSRep");
+    m.name = "RectangularGridSRep";
+  } else {
+    fail("{}: no \"EllipticalSRep\" or \"RectangularGridSRep\" object at the top level (not a SlicerSALT s-rep?)", src);
+  }
+  m.validate(src);
+  return m;
+}
+
+// ==================================================================== .m3d
+
+MRep parseM3d(const std::string& text, const std::string& src) {
+  const std::unique_ptr<RegNode> root = RegParser(text, src).parse();
+  auto mit = root->blocks.find("model");
+  if (mit == root->blocks.end()) fail("{}: no 'model {{ ... }}' block (not a Pablo .m3d file?)", src);
+  const Reg model(*mit->second, "model", src);
+
+  int figureCount = 1;
+  if (model.has("figureCount")) figureCount = model.integer("figureCount");
+  if (figureCount != 1)
+    fail("{}: model.figureCount: {} figures; only single-figure m-reps are supported", src, figureCount);
+  if (model.hasBlock("figure[1]"))
+    fail("{}: model.figure[1]: a second figure is present; only single-figure m-reps are supported", src);
+  const RegNode* fig = model.block("figure[0]");
+  if (!fig) fail("{}: model: missing figure[0]", src);
+  const Reg figure(*fig, "figure[0]", src);
+  if (figure.has("type") && figure.str("type") != "QuadFigure")
+    fail("{}: figure[0].type: '{}' is not supported (QuadFigure only)", src, figure.str("type"));
+
+  MRep m;
+  m.topology = GridTopology::Quad;
+  m.rows = figure.integer("numRows");
+  m.cols = figure.integer("numColumns");
+  if (m.rows < 2 || m.cols < 2) fail("{}: figure[0]: grid {} x {}; need at least 2 x 2", src, m.rows, m.cols);
+  m.name = model.has("name") ? model.str("name") : std::string();
+  if (figure.has("name") && !figure.str("name").empty()) m.name = figure.str("name");
+  m.atoms.assign(static_cast<std::size_t>(m.rows) * m.cols, MedialAtom{});
+
+  // Primitive blocks outside the declared grid are an inconsistency, not an unknown key.
+  for (const auto& [key, node] : fig->blocks) {
+    int i = -1, j = -1;
+    if (std::sscanf(key.c_str(), "primitive[%d][%d]", &i, &j) == 2 && (i < 0 || j < 0 || i >= m.rows || j >= m.cols))
+      fail("{}: figure[0].{}: outside the {} x {} grid (numRows x numColumns)", src, key, m.rows, m.cols);
+  }
+
+  for (int i = 0; i < m.rows; ++i) {
+    for (int j = 0; j < m.cols; ++j) {
+      const std::string name = fmt::format("primitive[{}][{}]", i, j);
+      const RegNode* pn = figure.block(name);
+      if (!pn) fail("{}: figure[0]: missing {}", src, name);
+      const Reg p(*pn, name, src);
+      const bool border = m.isCrestAtom(i, j);
+      bool end = border;
+      if (p.has("type")) {
+        const std::string type = p.str("type");
+        if (type == "EndPrimitive") end = true;
+        else if (type == "StandardPrimitive") end = false;
+        else fail("{}: {}: type '{}' must be EndPrimitive or StandardPrimitive", src, name, type);
+      }
+      if (border && !end)
+        fail("{}: {}: border atom is a StandardPrimitive (every border atom of a quad figure needs a crest spoke)",
+             src, name);
+      MedialAtom& a = m.atom(i, j);
+      a.x = Vec3(p.num("x"), p.num("y"), p.num("z"));
+      // An EndPrimitive inside the grid keeps no crest spoke: only border atoms have one in MRep.
+      const bool readCrest = border;
+      if (p.has("qx")) {
+        // Lie dialect: frame quaternion, common radius, half-angle theta (degrees), elongation.
+        const Eigen::Quaterniond q = readQuaternion(p, src, "qw", "qx", "qy", "qz");
+        const double r = p.num("r");
+        checkRadius(r, src, name);
+        const double th = p.num("theta") * std::numbers::pi / 180.0;
+        a.spokes[0] = {q * Vec3(std::cos(th), -std::sin(th), 0.0), r};
+        a.spokes[1] = {q * Vec3(std::cos(th), std::sin(th), 0.0), r};
+        if (readCrest) {
+          const double eta = p.num("elongation");
+          if (!(eta > 0.0)) fail("{}: {}: elongation = {:.6g} must be > 0", src, name, eta);
+          a.crest = Spoke{q * Vec3::UnitX(), eta * r};
+        }
+      } else {
+        // Spoke dialect: ux[k] uy[k] uz[k] r[k], k = 0, 1 and 2 (crest).
+        auto spoke = [&](int k) {
+          const Vec3 U(p.num(fmt::format("ux[{}]", k)), p.num(fmt::format("uy[{}]", k)),
+                       p.num(fmt::format("uz[{}]", k)));
+          const std::string rk = fmt::format("r[{}]", k);
+          const double r = p.num(rk);
+          checkUnit(U, src, fmt::format("{}: ux[{}] uy[{}] uz[{}]", name, k, k, k));
+          checkRadius(r, src, fmt::format("{}: {}", name, rk));
+          return Spoke{U, r};
+        };
+        a.spokes[0] = spoke(0);
+        a.spokes[1] = spoke(1);
+        if (readCrest) a.crest = spoke(2);
+      }
+    }
+  }
+
+  // The model-level similarity transformation: world = scale * R * p + translation.
+  M3dTransform tf;
+  if (const RegNode* tn = model.block("transformation")) {
+    const Reg t(*tn, "transformation", src);
+    tf.scale = t.num("scale", 1.0);
+    if (!(tf.scale > 0.0)) fail("{}: transformation.scale: {:.6g} must be > 0", src, tf.scale);
+    if (const RegNode* rn = t.block("rotation")) tf.rotation = readQuaternion(Reg(*rn, "transformation.rotation", src), src, "w", "x", "y", "z");
+    if (const RegNode* tr = t.block("translation")) {
+      const Reg tt(*tr, "transformation.translation", src);
+      tf.translation = Vec3(tt.num("x", 0.0), tt.num("y", 0.0), tt.num("z", 0.0));
+    }
+  }
+  const Mat3 R = tf.rotation.toRotationMatrix();
+  for (MedialAtom& a : m.atoms) {
+    a.x = tf.scale * (R * a.x) + tf.translation;
+    for (Spoke& s : a.spokes) {
+      s.U = (R * s.U).normalized();
+      s.r *= tf.scale;
+    }
+    if (a.crest) {
+      a.crest->U = (R * a.crest->U).normalized();
+      a.crest->r *= tf.scale;
+    }
+  }
+  m.validate(src);
+  return m;
+}
+
+// ==================================================================== dispatch
+
+MRep readMRep(const std::filesystem::path& path) {
+  const std::string src = path.string();
+  const std::string name = lower(path.filename().string());
+  std::error_code ec;
+  if (endsWith(name, ".mrep.json")) return parseMRepJson(readJson(path), src);
+  if (endsWith(name, ".srep.json")) return parseSRepJson(readJson(path), src);
+  if (endsWith(name, ".m3d")) {
+    if (!std::filesystem::exists(path, ec)) fail("{}: no such file", src);
+    std::ifstream f(path, std::ios::binary);
+    if (!f) fail("{}: cannot open", src);
+    std::ostringstream ss;
+    ss << f.rdbuf();
+    return parseM3d(ss.str(), src);
+  }
+  if (endsWith(name, ".json")) {
+    // A plain .json: recognise the content.
+    const json j = readJson(path);
+    if (j.is_object() && j.contains("format")) return parseMRepJson(j, src);
+    if (j.is_object() && (j.contains("EllipticalSRep") || j.contains("RectangularGridSRep"))) return parseSRepJson(j, src);
+    fail("{}: neither an anatex m-rep (\"format\": \"{}\") nor a SlicerSALT s-rep", src, kFormat);
+  }
+  fail("{}: unknown m-rep file format (expected .mrep.json, .srep.json or .m3d)", src);
+}
+
+}  // namespace anatex

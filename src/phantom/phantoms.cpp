@@ -1,0 +1,205 @@
+#include "anatex/phantom/phantoms.h"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+
+#include <Eigen/Geometry>
+
+#include "anatex/coords/scan_convert.h"
+#include "anatex/core/error.h"
+#include "anatex/core/parallel.h"
+#include "anatex/core/random.h"
+#include "anatex/medial/interpolate.h"
+
+namespace anatex {
+
+std::vector<std::string> phantomShapes() { return {"ellipsoid", "scm", "mandible", "thyroid"}; }
+
+void PhantomOptions::validate() const {
+  auto shapes = phantomShapes();
+  if (std::find(shapes.begin(), shapes.end(), shape) == shapes.end())
+    fail("phantom: unknown shape '{}' (choose ellipsoid, scm, mandible or thyroid)", shape);
+  if (shape == "ellipsoid") axes.validate("--axes");
+  if (!(spacing >= 0.1 && spacing <= 10)) fail("--spacing: must be in [0.1, 10] mm (got {})", spacing);
+  if (!(margin >= 0 && margin <= 200)) fail("--margin: must be in [0, 200] mm (got {})", margin);
+}
+
+namespace {
+
+// A bending map Phi(x, y, z) = C(x) + g(x) (y W(x) + z N(x)): x runs along a centreline
+// C (by arc length, x = 0 at its middle), (W, N) is a frame normal to the tangent that
+// turns by twist(x) about it, g scales the cross-section.
+struct Bend {
+  std::function<Vec3(double)> curve;     // C(lambda), lambda in [-1, 1]
+  Vec3 up = Vec3::UnitZ();               // reference for W (projected normal to the tangent)
+  std::function<double(double)> twist = [](double) { return 0.0; };    // radians at arc length x
+  std::function<double(double)> scale = [](double) { return 1.0; };    // g(x)
+  // arc-length table
+  std::vector<double> lam, arc;
+  double halfLength = 0;
+
+  void build() {
+    const int n = 4000;
+    lam.resize(n + 1);
+    arc.resize(n + 1);
+    arc[0] = 0;
+    for (int i = 0; i <= n; ++i) lam[i] = -1.0 + 2.0 * i / n;
+    for (int i = 1; i <= n; ++i) arc[i] = arc[i - 1] + (curve(lam[i]) - curve(lam[i - 1])).norm();
+    halfLength = arc[n] / 2;
+  }
+  double lambdaAt(double x) const {
+    double s = std::clamp(x + halfLength, 0.0, arc.back());
+    auto it = std::lower_bound(arc.begin(), arc.end(), s);
+    std::size_t i = std::clamp<std::size_t>(it - arc.begin(), 1, arc.size() - 1);
+    double f = (s - arc[i - 1]) / std::max(1e-12, arc[i] - arc[i - 1]);
+    return lam[i - 1] + f * (lam[i] - lam[i - 1]);
+  }
+  Vec3 operator()(const Vec3& p) const {
+    double l = lambdaAt(p[0]);
+    double h = 1e-4;
+    Vec3 C = curve(l);
+    Vec3 T = (curve(std::min(1.0, l + h)) - curve(std::max(-1.0, l - h))).normalized();
+    // extrapolate beyond the ends along the tangent
+    double s = p[0] + halfLength;
+    if (s < 0) C += s * T;
+    if (s > arc.back()) C += (s - arc.back()) * T;
+    Vec3 W = (up - up.dot(T) * T).normalized();
+    Vec3 N = T.cross(W);
+    double a = twist(p[0]);
+    Vec3 Wt = std::cos(a) * W + std::sin(a) * N, Nt = -std::sin(a) * W + std::cos(a) * N;
+    double g = scale(p[0]);
+    return C + g * (p[1] * Wt + p[2] * Nt);
+  }
+};
+
+MRep bendModel(const MRep& canonical, const Bend& phi) {
+  MRep m = canonical;
+  for (auto& at : m.atoms) {
+    Vec3 x = phi(at.x);
+    for (auto& sp : at.spokes) {
+      Vec3 S = phi(at.x + sp.r * sp.U) - x;
+      sp = {S.normalized(), S.norm()};
+    }
+    if (at.crest) {
+      Vec3 S = phi(at.x + at.crest->r * at.crest->U) - x;
+      at.crest = Spoke{S.normalized(), S.norm()};
+    }
+    at.x = x;
+  }
+  return m;
+}
+
+}  // namespace
+
+MRep phantomModel(const PhantomOptions& o) {
+  o.validate();
+  if (o.shape == "ellipsoid") return ellipsoidMRep(o.axes, 17, 17);
+  if (o.shape == "scm") {
+    EllipsoidAxes e{70, 7.5, 4.5};
+    Bend phi;
+    // an arc of radius 160 mm in the sagittal-ish plane, running up from the sternum
+    phi.curve = [](double l) {
+      double R = 160, ang = l * 70.0 / R;
+      return Vec3(R * (1 - std::cos(ang)) * 0.6, R * (1 - std::cos(ang)) * 0.8, R * std::sin(ang));
+    };
+    phi.up = Vec3(1, -0.5, 0).normalized();
+    phi.twist = [](double x) { return (x / 70.0) * (20.0 * M_PI / 180.0); };
+    phi.build();
+    MRep m = bendModel(ellipsoidMRep(e, 21, 9), phi);
+    m.name = "scm";
+    m.regions = {"u", {0.15, 0.85}};
+    return m;
+  }
+  if (o.shape == "mandible") {
+    EllipsoidAxes e{75, 14, 5};
+    Bend phi;
+    // U in the axial plane: chin anterior (-y in LPS), rami running back (+y)
+    phi.curve = [](double l) {
+      double th = l * 1.35;  // radians from the chin
+      return Vec3(45 * std::sin(th), -30 * std::cos(th) + 10 * th * th, 0);
+    };
+    phi.up = Vec3::UnitZ();
+    phi.build();
+    MRep m = bendModel(ellipsoidMRep(e, 25, 9), phi);
+    m.name = "mandible";
+    m.regions = {"tau", {0.5, 0.7}};
+    return m;
+  }
+  // thyroid
+  EllipsoidAxes e{60, 9, 7};
+  Bend phi;
+  phi.curve = [](double l) {
+    // down the left lobe, across in front of the trachea, up the right lobe
+    double th = l * 1.6;
+    return Vec3(22 * std::sin(th), -12 * std::cos(th), -26 * std::cos(th) + 6);
+  };
+  phi.up = Vec3(0, -1, 0);
+  phi.scale = [](double x) { return 1.0 - 0.55 * std::exp(-(x / 14.0) * (x / 14.0)); };
+  phi.build();
+  MRep m = bendModel(ellipsoidMRep(e, 25, 9), phi);
+  m.name = "thyroid";
+  m.regions = {};
+  return m;
+}
+
+Phantom makePhantom(const PhantomOptions& o, const Progress& progress) {
+  Phantom P;
+  P.model = phantomModel(o);
+  P.model.validate(o.shape);
+  TriMesh b = impliedBoundary(P.model, 2, 4);
+  Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
+  for (const auto& v : b.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  Grid grid = Grid::covering(lo - Vec3::Constant(o.margin), hi + Vec3::Constant(o.margin), o.spacing);
+  progress.update("phantom", 0.1);
+  ScanResult sc = scanConvert(P.model, grid, {}, nullptr, {});
+  progress.update("phantom", 0.6);
+  if (o.shape == "ellipsoid") {
+    P.label = MaskVolume(grid, 0);
+    parallelFor(grid.size[2], [&](std::int64_t k) {
+      for (int j = 0; j < grid.size[1]; ++j)
+        for (int i = 0; i < grid.size[0]; ++i) {
+          Vec3 x = grid.indexToWorld(i, j, static_cast<int>(k));
+          double q = x[0] * x[0] / (o.axes.a * o.axes.a) + x[1] * x[1] / (o.axes.b * o.axes.b) +
+                     x[2] * x[2] / (o.axes.c * o.axes.c);
+          P.label.at(i, j, static_cast<int>(k)) = q <= 1.0 ? 1 : 0;
+        }
+    });
+  } else {
+    P.label = sc.field.mask;
+  }
+  // CT: body cylinder along z around the structure
+  Vec3 centre = 0.5 * (lo + hi);
+  double rx = 0.5 * (hi[0] - lo[0]) + 0.6 * o.margin, ry = 0.5 * (hi[1] - lo[1]) + 0.6 * o.margin;
+  P.ct = Volume<std::int16_t>(grid, -1000);
+  const std::string& shape = o.shape;
+  parallelFor(grid.size[2], [&](std::int64_t k) {
+    for (int j = 0; j < grid.size[1]; ++j)
+      for (int i = 0; i < grid.size[0]; ++i) {
+        std::size_t n = grid.linear(i, j, static_cast<int>(k));
+        Vec3 x = grid.indexToWorld(i, j, static_cast<int>(k));
+        double dx = (x[0] - centre[0]) / rx, dy = (x[1] - centre[1]) / ry;
+        double hu = -1000;
+        if (dx * dx + dy * dy <= 1) hu = 40;
+        if (P.label[n]) {
+          if (shape == "mandible") {
+            float tau = sc.field.mask[n] ? sc.field.x2u[n][2] : 1.f;
+            hu = tau < 0.5 ? 250 : tau < 0.7 ? 700 : 1300;
+          } else if (shape == "thyroid") {
+            hu = 90;
+          } else {
+            hu = 60;
+          }
+        }
+        if (hu > -1000) hu += 12.0 * normal01(o.seed, n);
+        P.ct[n] = static_cast<std::int16_t>(std::lround(std::clamp(hu, -1024.0, 3071.0)));
+      }
+  });
+  progress.update("phantom", 1.0);
+  return P;
+}
+
+}  // namespace anatex

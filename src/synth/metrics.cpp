@@ -1,0 +1,397 @@
+#include "anatex/synth/metrics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "anatex/core/error.h"
+#include "anatex/core/parallel.h"
+#include "anatex/core/random.h"
+
+namespace anatex::synth {
+
+SolidSamples toSamples(const Volume<std::uint8_t>& v) {
+  SolidSamples s;
+  s.size = v.grid.size;
+  s.channels = 1;
+  s.values.assign(v.data.begin(), v.data.end());
+  return s;
+}
+
+SolidSamples toSamples(const Volume<RGB8>& v) {
+  SolidSamples s;
+  s.size = v.grid.size;
+  s.channels = 3;
+  s.values.resize(v.size() * 3);
+  for (std::size_t n = 0; n < v.size(); ++n)
+    for (int c = 0; c < 3; ++c) s.values[n * 3 + c] = v.data[n][c];
+  return s;
+}
+
+void MetricsOptions::validate() const {
+  if (taps < 2 || taps % 2) fail("--taps must be even and >= 2 (got {})", taps);
+  if (spacings.empty()) fail("--spacings needs at least one tap spacing");
+  for (int s : spacings)
+    if (s < 1 || s > 16) fail("--spacings values must be in 1..16 (got {})", s);
+  if (samplesPerOrientation < 16) fail("--samples must be at least 16 (got {})", samplesPerOrientation);
+  if (exemplarSamples < 16) fail("--exemplar-samples must be at least 16 (got {})", exemplarSamples);
+  if (exemplarSize != 0 && exemplarSize < taps) fail("--exemplar-size must be 0 or >= --taps (got {})", exemplarSize);
+}
+
+namespace {
+
+struct Orientation {
+  const char* name;
+  double u[3], v[3];  // in-plane directions (columns, rows) in the local (or index) frame
+  int exemplarAxis;
+};
+
+const Orientation kOrient[6] = {
+    {"x", {0, 1, 0}, {0, 0, 1}, 0},
+    {"y", {1, 0, 0}, {0, 0, 1}, 1},
+    {"z", {1, 0, 0}, {0, 1, 0}, 2},
+    {"oblique_xy", {M_SQRT1_2, -M_SQRT1_2, 0}, {0, 0, 1}, 0},
+    {"oblique_xz", {M_SQRT1_2, 0, -M_SQRT1_2}, {0, 1, 0}, 2},
+    {"oblique_yz", {0, M_SQRT1_2, -M_SQRT1_2}, {1, 0, 0}, 2},
+};
+
+struct Sampler {
+  const SolidSamples& S;
+  bool periodic;
+  int wrap(int c, int n) const { return periodic ? ((c % n) + n) % n : std::clamp(c, 0, n - 1); }
+  void at(const double p[3], float* out) const {
+    const int C = S.channels;
+    int i0[3];
+    double f[3];
+    for (int d = 0; d < 3; ++d) {
+      double fl = std::floor(p[d]);
+      i0[d] = static_cast<int>(fl);
+      f[d] = p[d] - fl;
+    }
+    for (int c = 0; c < C; ++c) out[c] = 0;
+    for (int k = 0; k < 8; ++k) {
+      double w = ((k & 1) ? f[0] : 1 - f[0]) * ((k & 2) ? f[1] : 1 - f[1]) * ((k & 4) ? f[2] : 1 - f[2]);
+      if (w == 0) continue;
+      int x = wrap(i0[0] + (k & 1), S.size[0]), y = wrap(i0[1] + ((k >> 1) & 1), S.size[1]),
+          z = wrap(i0[2] + ((k >> 2) & 1), S.size[2]);
+      const float* v = &S.values[((static_cast<std::size_t>(z) * S.size[1] + y) * S.size[0] + x) * C];
+      for (int c = 0; c < C; ++c) out[c] += static_cast<float>(w * v[c]);
+    }
+  }
+};
+
+double relFrob(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  double nb = b.norm();
+  return nb > 0 ? (a - b).norm() / nb : 0.0;
+}
+
+Eigen::MatrixXd covariance(const std::vector<float>& rows, int D) {
+  const std::size_t n = rows.size() / D;
+  Eigen::Map<const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> M(rows.data(), n, D);
+  Eigen::MatrixXd X = M.cast<double>();
+  Eigen::RowVectorXd mean = X.colwise().mean();
+  X.rowwise() -= mean;
+  return (X.transpose() * X) / std::max<double>(1, double(n) - 1);
+}
+
+}  // namespace
+
+nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const Image2D*, 3>& exemplars,
+                              const MetricsOptions& o, const Volume<std::uint8_t>* mask, const Volume<Mat3f>* frames,
+                              const Progress& progress) {
+  o.validate();
+  const int C = solid.channels;
+  for (int a = 0; a < 3; ++a) {
+    if (!exemplars[a]) fail("metrics need an exemplar for axis {} (--exemplar)", "xyz"[a]);
+    int ec = exemplars[a]->channels >= 3 ? 3 : 1;
+    if (ec != C) fail("the volume has {} channel(s) but the exemplar has {} (--exemplar / --volume)", C, ec);
+  }
+  if (mask && mask->grid.size != solid.size) fail("the mask's size differs from the volume's (--mask)");
+  if (frames && frames->grid.size != solid.size) fail("the frames' size differs from the volume's (--frame)");
+  const std::size_t V = static_cast<std::size_t>(solid.size[0]) * solid.size[1] * solid.size[2];
+  nlohmann::json j;
+
+  // Prepared exemplars, distinct.
+  std::map<const Image2D*, int> ids;
+  std::vector<FloatImage> prepared;
+  std::array<int, 3> exOf{};
+  for (int a = 0; a < 3; ++a) {
+    auto it = ids.find(exemplars[a]);
+    if (it == ids.end()) {
+      it = ids.emplace(exemplars[a], static_cast<int>(prepared.size())).first;
+      prepared.push_back(downsampleToMaxSide(toFloat(*exemplars[a]), o.exemplarSize));
+    }
+    exOf[a] = it->second;
+  }
+
+  // ---------------------------------------------------------------- histogram
+  {
+    const int B = 32;
+    std::vector<double> sum(C, 0), sum2(C, 0), esum(C, 0), esum2(C, 0);
+    std::vector<std::vector<double>> hs(C, std::vector<double>(B, 0)), he = hs;
+    std::size_t count = 0, ecount = 0;
+    for (std::size_t v = 0; v < V; ++v) {
+      if (mask && !mask->data[v]) continue;
+      for (int c = 0; c < C; ++c) {
+        double x = solid.values[v * C + c];
+        sum[c] += x;
+        sum2[c] += x * x;
+        hs[c][std::clamp(static_cast<int>(x * B / 256), 0, B - 1)] += 1;
+      }
+      ++count;
+    }
+    for (const FloatImage& E : prepared)
+      for (std::size_t px = 0; px < E.v.size() / E.channels; ++px) {
+        for (int c = 0; c < C; ++c) {
+          double x = E.v[px * E.channels + c];
+          esum[c] += x;
+          esum2[c] += x * x;
+          he[c][std::clamp(static_cast<int>(x * B / 256), 0, B - 1)] += 1;
+        }
+        ++ecount;
+      }
+    nlohmann::json h;
+    for (int c = 0; c < C; ++c) {
+      double m = count ? sum[c] / count : 0, sd = count ? std::sqrt(std::max(0.0, sum2[c] / count - m * m)) : 0;
+      double em = esum[c] / ecount, esd = std::sqrt(std::max(0.0, esum2[c] / ecount - em * em));
+      double l1 = 0;
+      for (int b = 0; b < B; ++b) l1 += std::abs(hs[c][b] / std::max<std::size_t>(1, count) - he[c][b] / ecount);
+      h["solid_mean"].push_back(m);
+      h["solid_std"].push_back(sd);
+      h["exemplar_mean"].push_back(em);
+      h["exemplar_std"].push_back(esd);
+      h["mean_deviation_pct"].push_back(em > 0 ? 100.0 * (m - em) / em : 0.0);
+      h["std_deviation_pct"].push_back(esd > 0 ? 100.0 * (sd - esd) / esd : 0.0);
+      h["l1"].push_back(l1);
+    }
+    h["voxels"] = count;
+    j["histogram"] = h;
+  }
+
+  // Candidate centres: inside the mask when given.
+  std::vector<std::size_t> inside;
+  if (mask)
+    for (std::size_t v = 0; v < V; ++v)
+      if (mask->data[v]) inside.push_back(v);
+  if (mask && inside.empty()) fail("the mask is empty (--mask)");
+
+  Sampler sampler{solid, o.periodic};
+  const int N = o.taps, h = N / 2, D = N * N * C;
+  nlohmann::json energy, completeness, spectrum, coverage;
+  int step = 0;
+  const int steps = static_cast<int>(o.spacings.size());
+  for (int s : o.spacings) {
+    const std::string key = std::to_string(s);
+    // Exemplar levels at this spacing (full neighbourhoods, PCA, ANN; no k-coherence).
+    std::vector<ExemplarLevel> ex;
+    bool ok = true;
+    for (const FloatImage& img : prepared) {
+      ExemplarLevelOptions lo;
+      lo.taps = N;
+      lo.spacing = s;
+      lo.coherenceK = 0;
+      lo.pcaVariance = o.pcaVariance;
+      lo.pcaMaxDims = o.pcaMaxDims;
+      lo.annEps = o.annEps;
+      if ((N - 1) * s >= std::min(img.width, img.height)) {
+        ok = false;
+        break;
+      }
+      ex.push_back(buildExemplarLevel(img, lo));
+    }
+    if (!ok) {
+      energy[key] = nullptr;
+      continue;
+    }
+    std::array<std::vector<float>, 6> nbs;     // sampled slice neighbourhoods per orientation
+    std::array<std::vector<int>, 6> matches;   // their nearest exemplar anchors
+    nlohmann::json e;
+    double axisSum = 0, obliqueSum = 0;
+    for (int oi = 0; oi < 6; ++oi) {
+      const Orientation& O = kOrient[oi];
+      const ExemplarLevel& E = ex[exOf[O.exemplarAxis]];
+      const int M = o.samplesPerOrientation;
+      nbs[oi].assign(static_cast<std::size_t>(M) * D, 0.f);
+      matches[oi].assign(M, -1);
+      std::vector<double> dist(M, 0), kopf(M, 0);
+      parallelForDynamic(M, 32, [&](std::int64_t m) {
+        std::size_t v;
+        const std::uint64_t k = hashKeys(o.seed, 0x3e7ULL, s, oi, m);
+        if (mask) v = inside[uniformInt(inside.size(), k)];
+        else v = uniformInt(V, k);
+        const int cx = static_cast<int>(v % solid.size[0]), cy = static_cast<int>((v / solid.size[0]) % solid.size[1]),
+                  cz = static_cast<int>(v / (static_cast<std::size_t>(solid.size[0]) * solid.size[1]));
+        double u[3], w[3];
+        if (frames) {
+          const float* R = frames->data[v].data();
+          for (int d = 0; d < 3; ++d) {
+            u[d] = R[0 * 3 + d] * O.u[0] + R[1 * 3 + d] * O.u[1] + R[2 * 3 + d] * O.u[2];
+            w[d] = R[0 * 3 + d] * O.v[0] + R[1 * 3 + d] * O.v[1] + R[2 * 3 + d] * O.v[2];
+          }
+        } else {
+          for (int d = 0; d < 3; ++d) {
+            u[d] = O.u[d];
+            w[d] = O.v[d];
+          }
+        }
+        float* q = &nbs[oi][static_cast<std::size_t>(m) * D];
+        for (int b = 0; b < N; ++b)
+          for (int t = 0; t < N; ++t) {
+            double p[3];
+            for (int d = 0; d < 3; ++d) p[d] = (d == 0 ? cx : d == 1 ? cy : cz) + s * ((t - h) * u[d] + (b - h) * w[d]);
+            sampler.at(p, q + (b * N + t) * C);
+          }
+        std::vector<float> y(E.pca.dims()), full(D);
+        E.pca.project(q, y.data());
+        int idx;
+        float d2;
+        E.ann.knn(y.data(), 1, o.annEps, &idx, &d2);
+        E.neighbourhood(idx, full.data());
+        double acc = 0;
+        for (int t = 0; t < D; ++t) acc += double(q[t] - full[t]) * (q[t] - full[t]);
+        matches[oi][m] = idx;
+        dist[m] = std::sqrt(acc / D);
+        kopf[m] = std::pow(acc, o.r / 2);
+      });
+      double sum = 0, ksum = 0;
+      for (int m = 0; m < M; ++m) {
+        sum += dist[m];
+        ksum += kopf[m];
+      }
+      e[O.name] = sum / M;
+      e[std::string(O.name) + "_kopf"] = ksum / M;
+      (oi < 3 ? axisSum : obliqueSum) += sum / M;
+    }
+    e["axes_mean"] = axisSum / 3;
+    e["oblique_mean"] = obliqueSum / 3;
+    energy[key] = e;
+
+    // Completeness: exemplar -> nearest slice neighbourhood (all orientations pooled),
+    // compared in the PCA space of the first exemplar, full distance on the winner.
+    {
+      const ExemplarLevel& E0 = ex[0];
+      const int dd = E0.pca.dims();
+      std::vector<float> all;
+      for (int oi = 0; oi < 6; ++oi) all.insert(all.end(), nbs[oi].begin(), nbs[oi].end());
+      const int total = static_cast<int>(all.size() / D);
+      Eigen::Map<Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> A(all.data(), total, D);
+      Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> P =
+          (A.rowwise() - E0.pca.mean.transpose()) * E0.pca.basis;
+      AnnIndex db;
+      db.build(P.data(), total, dd);
+      const int Q = std::min<int>(o.exemplarSamples, static_cast<int>(E0.anchorPixel.size()));
+      std::vector<double> toSolid(Q), own(Q);
+      const int sep = N * s;
+      parallelForDynamic(Q, 16, [&](std::int64_t qi) {
+        const int id = static_cast<int>(uniformInt(E0.anchorPixel.size(), o.seed, 0xc0ULL, s, qi));
+        std::vector<float> x(D), other(D);
+        E0.neighbourhood(id, x.data());
+        const float* y = E0.projected.row(id).data();
+        int nn;
+        float d2;
+        db.knn(y, 1, o.annEps, &nn, &d2);
+        double acc = 0;
+        for (int t = 0; t < D; ++t) acc += double(x[t] - all[static_cast<std::size_t>(nn) * D + t]) * (x[t] - all[static_cast<std::size_t>(nn) * D + t]);
+        toSolid[qi] = std::sqrt(acc / D);
+        // Own figure: nearest non-overlapping exemplar neighbourhood.
+        const int kk = std::min<int>(256, static_cast<int>(E0.anchorPixel.size()));
+        std::vector<int> idx(kk);
+        std::vector<float> dist(kk);
+        int found = E0.ann.knn(y, kk, o.annEps, idx.data(), dist.data());
+        int best = -1;
+        for (int t = 0; t < found && best < 0; ++t)
+          if (std::max(std::abs(E0.anchorX(idx[t]) - E0.anchorX(id)), std::abs(E0.anchorY(idx[t]) - E0.anchorY(id))) >= sep)
+            best = idx[t];
+        if (best < 0) {  // brute force in PCA space
+          float bd = std::numeric_limits<float>::infinity();
+          for (int t = 0; t < static_cast<int>(E0.anchorPixel.size()); ++t) {
+            if (std::max(std::abs(E0.anchorX(t) - E0.anchorX(id)), std::abs(E0.anchorY(t) - E0.anchorY(id))) < sep) continue;
+            float dd2 = (E0.projected.row(t) - E0.projected.row(id)).squaredNorm();
+            if (dd2 < bd) {
+              bd = dd2;
+              best = t;
+            }
+          }
+        }
+        if (best < 0) {
+          own[qi] = 0;
+          return;
+        }
+        E0.neighbourhood(best, other.data());
+        acc = 0;
+        for (int t = 0; t < D; ++t) acc += double(x[t] - other[t]) * (x[t] - other[t]);
+        own[qi] = std::sqrt(acc / D);
+      });
+      double a = 0, b = 0;
+      for (int qi = 0; qi < Q; ++qi) {
+        a += toSolid[qi];
+        b += own[qi];
+      }
+      a /= Q;
+      b /= Q;
+      completeness[key] = {{"solid_to_exemplar", a}, {"exemplar_own", b}, {"ratio", b > 0 ? a / b : 0.0}};
+    }
+
+    // Spectrum: patch covariance of axis and oblique samples vs the exemplar(s).
+    {
+      std::vector<float> erows;
+      for (const ExemplarLevel& E : ex)
+        for (int id = 0; id < static_cast<int>(E.anchorPixel.size()); ++id) {
+          std::vector<float> x(D);
+          E.neighbourhood(id, x.data());
+          erows.insert(erows.end(), x.begin(), x.end());
+        }
+      Eigen::MatrixXd Ce = covariance(erows, D);
+      std::vector<float> axisRows, oblRows;
+      for (int oi = 0; oi < 6; ++oi) (oi < 3 ? axisRows : oblRows).insert((oi < 3 ? axisRows : oblRows).end(), nbs[oi].begin(), nbs[oi].end());
+      spectrum[key] = {{"axes", relFrob(covariance(axisRows, D), Ce)}, {"oblique", relFrob(covariance(oblRows, D), Ce)}};
+    }
+
+    // Coverage: exemplar pixels covered by the matched neighbourhoods of axis samples.
+    {
+      nlohmann::json cj;
+      for (std::size_t e = 0; e < ex.size(); ++e) {
+        const ExemplarLevel& E = ex[e];
+        std::vector<double> use(static_cast<std::size_t>(E.image.width) * E.image.height, 0);
+        double total = 0;
+        for (int oi = 0; oi < 3; ++oi) {
+          if (exOf[kOrient[oi].exemplarAxis] != static_cast<int>(e)) continue;
+          for (int m : matches[oi]) {
+            for (int b = 0; b < N; ++b)
+              for (int t = 0; t < N; ++t)
+                use[static_cast<std::size_t>(E.anchorY(m) + s * (b - h)) * E.image.width + E.anchorX(m) + s * (t - h)] += 1;
+            total += N * N;
+          }
+        }
+        // Only pixels that some anchor's taps can reach count.
+        std::vector<char> reach(use.size(), 0);
+        for (int id = 0; id < static_cast<int>(E.anchorPixel.size()); ++id)
+          for (int b = 0; b < N; ++b)
+            for (int t = 0; t < N; ++t)
+              reach[static_cast<std::size_t>(E.anchorY(id) + s * (b - h)) * E.image.width + E.anchorX(id) + s * (t - h)] = 1;
+        std::size_t used = 0, reachable = 0;
+        double mx = 0;
+        for (std::size_t p = 0; p < use.size(); ++p) {
+          if (!reach[p]) continue;
+          ++reachable;
+          used += use[p] > 0;
+          mx = std::max(mx, use[p]);
+        }
+        double meanUse = total / std::max<std::size_t>(1, reachable);
+        cj.push_back({{"fraction_used", double(used) / std::max<std::size_t>(1, reachable)},
+                      {"max_use_vs_uniform", meanUse > 0 ? mx / meanUse : 0.0}});
+      }
+      coverage[key] = cj.size() == 1 ? cj[0] : cj;
+    }
+    progress.update("metrics", double(++step) / steps);
+  }
+  j["energy"] = energy;
+  j["completeness"] = completeness;
+  j["spectrum"] = spectrum;
+  j["coverage"] = coverage;
+  j["taps"] = N;
+  j["samples_per_orientation"] = o.samplesPerOrientation;
+  return j;
+}
+
+}  // namespace anatex::synth

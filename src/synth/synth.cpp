@@ -1,0 +1,1005 @@
+#include "anatex/synth/synth.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <memory>
+
+#include "anatex/core/error.h"
+#include "anatex/core/parallel.h"
+#include "anatex/core/random.h"
+#include "anatex/core/system.h"
+
+namespace anatex::synth {
+
+void SynthOptions::validate() const {
+  if (levels < 1 || levels > 6) fail("--levels must be in 1..6 (got {})", levels);
+  if (taps < 2 || taps % 2 != 0 || taps > 32) fail("--taps must be even and in 2..32 (got {})", taps);
+  if (size < 2) fail("--size must be at least 2 (got {})", size);
+  const int f = 1 << levels;
+  if (size % f != 0) fail("--size {} must be a multiple of 2^levels = {} (see --levels)", size, f);
+  const int coarsest = size >> (levels - 1);
+  if (!periodic && coarsest < taps)
+    fail("--size {} is too small for {} levels of a bounded solid: the coarsest level ({}) must be at least "
+         "--taps ({}); use fewer --levels or --periodic",
+         size, levels, coarsest, taps);
+  if (periodic && coarsest < 2) fail("--size {} is too small for --levels {}", size, levels);
+  if (static_cast<int>(iterations.size()) != levels)
+    fail("--iterations needs one count per level ({} levels, {} counts)", levels, iterations.size());
+  for (int it : iterations)
+    if (it < 1 || it > 100) fail("--iterations counts must be in 1..100 (got {})", it);
+  if (!(r > 0 && r <= 2)) fail("--r must be in (0, 2] (got {})", r);
+  if (exemplarSize != 0 && exemplarSize < taps) fail("--exemplar-size must be 0 or at least --taps (got {})", exemplarSize);
+  if (!(pcaVariance > 0 && pcaVariance <= 1)) fail("--pca-variance must be in (0, 1] (got {})", pcaVariance);
+  if (pcaMaxDims < 1) fail("--pca-max-dims must be at least 1 (got {})", pcaMaxDims);
+  if (annLevels < 0) fail("--ann-levels must be >= 0 (got {})", annLevels);
+  if (!(annEps >= 0)) fail("--ann-eps must be >= 0 (got {})", annEps);
+  if (coherenceK < 0 || coherenceK > 32) fail("--coherence-k must be in 0..32 (got {})", coherenceK);
+  if (randomCandidates < 0 || randomCandidates > 64) fail("--random-candidates must be in 0..64 (got {})", randomCandidates);
+  if (!(colourHistogramWeight >= 0)) fail("--colour-histogram must be >= 0 (got {})", colourHistogramWeight);
+  if (!(indexHistogramWeight >= 0)) fail("--index-histogram must be >= 0 (got {})", indexHistogramWeight);
+  if (histogramBins < 2 || histogramBins > 256) fail("histogram bins must be in 2..256 (got {})", histogramBins);
+  if (!(featureWeight >= 0)) fail("--feature-weight must be >= 0 (got {})", featureWeight);
+  if (!axes[0] && !axes[1] && !axes[2]) fail("--axes must name at least one of x, y, z");
+}
+
+Image2D preparedExemplar(const Image2D& image, int exemplarSize) {
+  FloatImage f = downsampleToMaxSide(toFloat(image), exemplarSize);
+  Image2D out(f.width, f.height, f.channels);
+  for (std::size_t n = 0; n < f.v.size(); ++n)
+    out.pixels[n] = static_cast<std::uint8_t>(std::clamp(std::lround(f.v[n]), 0L, 255L));
+  return out;
+}
+
+Volume<Mat3f> framesToIndexSpace(const Volume<Vec3f>& du, const Volume<Vec3f>& dv, const Volume<Vec3f>& dtau) {
+  if (!sameGrid(du.grid, dv.grid) || !sameGrid(du.grid, dtau.grid))
+    fail("the frame volumes du, dv and dtau are on different grids");
+  Volume<Mat3f> out(du.grid);
+  const Mat3 Dt = du.grid.direction.transpose();
+  const Vec3 sp = du.grid.spacing;
+  parallelFor(static_cast<std::int64_t>(out.size()), [&](std::int64_t v) {
+    const Vec3f* cols[3] = {&du.data[v], &dv.data[v], &dtau.data[v]};
+    Mat3f m{1, 0, 0, 0, 1, 0, 0, 0, 1};
+    for (int c = 0; c < 3; ++c) {
+      Vec3 w = toVec3(*cols[c]);
+      if (w.norm() < 1e-9) return;  // outside the mask: identity
+      Vec3 idx = (Dt * w).cwiseQuotient(sp);
+      idx.normalize();
+      for (int d = 0; d < 3; ++d) m[c * 3 + d] = static_cast<float>(idx[d]);
+    }
+    out.data[v] = m;
+  });
+  return out;
+}
+
+nlohmann::json SynthResult::toJson() const {
+  nlohmann::json j;
+  j["iterations"] = nlohmann::json::array();
+  for (const auto& r : iterations)
+    j["iterations"].push_back({{"level", r.level}, {"iteration", r.iteration}, {"size", r.size},
+                               {"energy", r.energy}, {"kopf_energy", r.kopfEnergy}, {"seconds", r.seconds}});
+  j["coverage"] = coverage;
+  j["max_use_vs_uniform"] = maxUse;
+  j["pca_dims"] = pcaDims;
+  j["exemplar_size"] = exemplarSize;
+  j["stages"] = stages;
+  return j;
+}
+
+namespace {
+
+constexpr int kPlane[3][2] = {{1, 2}, {0, 2}, {0, 1}};  // in-plane axes (columns, rows) per slice axis
+
+struct Prepared {  // one distinct exemplar, all levels (index 0 = coarsest)
+  std::vector<ExemplarLevel> level;
+};
+
+// Per-level working state.
+struct LevelState {
+  int n = 0;        // edge length
+  int C = 0;        // channels (colour + feature)
+  int colourC = 0;
+  int shift = 0;    // finest = this level << shift
+  std::vector<float> val;              // n^3 * C
+  std::vector<std::uint8_t> active;    // n^3 (empty: all)
+  std::array<std::vector<int>, 3> match;    // per axis, per centre slot: anchor id or -1
+  std::array<std::vector<float>, 3> dist2;  // full squared distance of the match
+};
+
+class Engine {
+ public:
+  Engine(const std::array<const Exemplar*, 3>& ex, const SynthOptions& o, const Guidance& g, const Progress& p)
+      : o_(o), g_(g), progress_(p) {
+    o_.validate();
+    prepareExemplars(ex);
+    checkGuidance();
+  }
+
+  SynthResult run();
+
+ private:
+  SynthOptions o_;
+  const Guidance& g_;
+  const Progress& progress_;
+  std::vector<Prepared> distinct_;
+  std::array<int, 3> exOf_{-1, -1, -1};  // axis -> distinct exemplar
+  std::vector<std::optional<FloatImage>> transitionFinest_;
+  std::vector<std::vector<FloatImage>> transitionLevels_;  // distinct -> level -> image
+  int colourC_ = 0, C_ = 0;
+  bool feature_ = false;
+  SynthResult result_;
+  LevelState S_;
+  int level_ = 0;
+  std::array<int, 2> finestSize_{0, 0};
+
+  const ExemplarLevel& ex(int axis) const { return distinct_[exOf_[axis]].level[level_]; }
+
+  // ---------------------------------------------------------------- setup
+  void prepareExemplars(const std::array<const Exemplar*, 3>& ex) {
+    Stopwatch sw;
+    std::map<const Exemplar*, int> ids;
+    for (int a = 0; a < 3; ++a) {
+      if (!o_.axes[a]) continue;
+      if (!ex[a]) fail("no exemplar for the slices orthogonal to {} (--exemplar-{})", "xyz"[a], "xyz"[a]);
+      auto it = ids.find(ex[a]);
+      if (it == ids.end()) it = ids.emplace(ex[a], static_cast<int>(ids.size())).first;
+      exOf_[a] = it->second;
+    }
+    std::vector<const Exemplar*> list(ids.size());
+    for (auto& [p, id] : ids) list[id] = p;
+    distinct_.resize(list.size());
+    transitionLevels_.resize(list.size());
+    for (std::size_t e = 0; e < list.size(); ++e) {
+      const Exemplar& E = *list[e];
+      if (E.image.width <= 0 || E.image.height <= 0) fail("exemplar {} is empty (--exemplar)", e);
+      int c = E.image.channels >= 3 ? 3 : 1;
+      if (colourC_ == 0) colourC_ = c;
+      if (c != colourC_) fail("the exemplars mix gray and colour images (--exemplar-x/-y/-z must all be gray or all RGB)");
+      bool hasF = E.feature.has_value();
+      if (e == 0) feature_ = hasF && o_.featureWeight > 0;
+      else if ((hasF && o_.featureWeight > 0) != feature_) fail("either every exemplar has a feature mask or none (--feature)");
+    }
+    C_ = colourC_ + (feature_ ? 1 : 0);
+    for (std::size_t e = 0; e < list.size(); ++e) {
+      const Exemplar& E = *list[e];
+      FloatImage colour = downsampleToMaxSide(toFloat(E.image), o_.exemplarSize);
+      FloatImage full(colour.width, colour.height, C_);
+      for (int y = 0; y < colour.height; ++y)
+        for (int x = 0; x < colour.width; ++x)
+          for (int ch = 0; ch < colourC_; ++ch) full.at(x, y, ch) = colour.at(x, y, ch);
+      if (feature_) {
+        if (E.feature->width != E.image.width || E.feature->height != E.image.height)
+          fail("the feature mask is {}x{} but its exemplar is {}x{} (--feature)", E.feature->width, E.feature->height,
+               E.image.width, E.image.height);
+        FloatImage m = downsampleToMaxSide(toFloat(*E.feature), o_.exemplarSize);
+        Image2D bin(m.width, m.height, 1);
+        for (int y = 0; y < m.height; ++y)
+          for (int x = 0; x < m.width; ++x) bin.at(x, y, 0) = m.at(x, y, 0) > 127.5f ? 255 : 0;
+        FloatImage sd = signedDistance(bin);
+        for (int y = 0; y < m.height; ++y)
+          for (int x = 0; x < m.width; ++x) full.at(x, y, colourC_) = sd.at(x, y, 0);
+      }
+      if (e == 0) finestSize_ = {full.width, full.height};
+      std::vector<FloatImage> pyr(o_.levels);
+      pyr[o_.levels - 1] = std::move(full);
+      for (int l = o_.levels - 2; l >= 0; --l) pyr[l] = pyramidDown(pyr[l + 1]);
+      std::vector<FloatImage> tr;
+      if (E.transition) {
+        if (E.transition->width != E.image.width || E.transition->height != E.image.height)
+          fail("the transition image is {}x{} but its exemplar is {}x{}", E.transition->width, E.transition->height,
+               E.image.width, E.image.height);
+        tr.resize(o_.levels);
+        tr[o_.levels - 1] = downsampleToMaxSide(*E.transition, o_.exemplarSize);
+        for (int l = o_.levels - 2; l >= 0; --l) tr[l] = pyramidDown(tr[l + 1]);
+      }
+      transitionLevels_[e] = std::move(tr);
+      for (int l = 0; l < o_.levels; ++l) {
+        if (feature_) {  // distance in level pixels, scaled to 8-bit units per neighbourhood
+          const double s = o_.featureWeight * 255.0 / (o_.taps * double(1 << (o_.levels - 1 - l)));
+          const float cap = static_cast<float>(255.0 * o_.featureWeight);
+          for (int y = 0; y < pyr[l].height; ++y)
+            for (int x = 0; x < pyr[l].width; ++x) {
+              float& f = pyr[l].at(x, y, colourC_);
+              f = std::clamp(static_cast<float>(f * s), -cap, cap);
+            }
+        }
+        ExemplarLevelOptions lo;
+        lo.taps = o_.taps;
+        lo.pcaVariance = o_.pcaVariance;
+        lo.pcaMaxDims = o_.pcaMaxDims;
+        lo.coherenceK = o_.coherenceK;
+        lo.coherenceSeparation = o_.taps / 2;
+        lo.annEps = o_.annEps;
+        if (pyr[l].width < o_.taps || pyr[l].height < o_.taps)
+          fail("exemplar {} is {}x{} at pyramid level {}, smaller than --taps {}: use fewer --levels or a larger "
+               "--exemplar-size",
+               e, pyr[l].width, pyr[l].height, l, o_.taps);
+        distinct_[e].level.push_back(buildExemplarLevel(pyr[l], lo));
+        if (!transitionLevels_[e].empty()) distinct_[e].level.back().transition = transitionLevels_[e][l].v;
+      }
+      progress_.update("exemplars", double(e + 1) / list.size());
+    }
+    for (int a = 0; a < 3; ++a)
+      if (exOf_[a] >= 0) result_.pcaDims[a] = distinct_[exOf_[a]].level.back().pca.dims();
+    result_.exemplarSize = finestSize_;
+    result_.stages["exemplars"] = sw.seconds();
+  }
+
+  void checkGuidance() const {
+    const Index3 want{o_.size, o_.size, o_.size};
+    auto check = [&](const Grid& g, const char* what) {
+      if (g.size != want)
+        fail("guidance {} is {}x{}x{} but the solid is {}^3 (--size)", what, g.size[0], g.size[1], g.size[2], o_.size);
+    };
+    if (g_.frames) check(g_.frames->grid, "frames");
+    if (g_.mask) check(g_.mask->grid, "mask");
+    if (g_.transitionValue) {
+      check(g_.transitionValue->grid, "transition value");
+      for (int a = 0; a < 3; ++a)
+        if (exOf_[a] >= 0 && transitionLevels_[exOf_[a]].empty())
+          fail("a transition value volume needs a transition image on every exemplar (axis {})", "xyz"[a]);
+    }
+  }
+
+  // ---------------------------------------------------------------- geometry helpers
+  std::size_t lin(int x, int y, int z) const {
+    return (static_cast<std::size_t>(z) * S_.n + y) * S_.n + x;
+  }
+  int wrapOrClamp(int c) const {
+    const int n = S_.n;
+    if (o_.periodic) return ((c % n) + n) % n;
+    return std::clamp(c, 0, n - 1);
+  }
+  int half() const { return o_.taps / 2; }
+  int slotsPerAxis() const { return S_.n * ((S_.n + 1) / 2) * ((S_.n + 1) / 2); }
+  // Centre slot of voxel c on axis a (in-plane coordinates must be even).
+  int slot(int a, const Index3& c) const {
+    const int h2 = (S_.n + 1) / 2;
+    return (c[a] * h2 + c[kPlane[a][1]] / 2) * h2 + c[kPlane[a][0]] / 2;
+  }
+  Index3 unslot(int a, int s) const {
+    const int h2 = (S_.n + 1) / 2;
+    Index3 c{};
+    c[kPlane[a][0]] = 2 * (s % h2);
+    s /= h2;
+    c[kPlane[a][1]] = 2 * (s % h2);
+    c[a] = s / h2;
+    return c;
+  }
+  bool inPlaneRange(int v) const {  // a centre's in-plane coordinate is allowed
+    if (v < 0 || v >= S_.n || (v & 1)) return false;
+    if (o_.periodic) return true;
+    return v >= half() && v <= S_.n - o_.taps + half();
+  }
+  bool isCentre(int a, const Index3& c) const {
+    if (!o_.axes[a]) return false;
+    if (!inPlaneRange(c[kPlane[a][0]]) || !inPlaneRange(c[kPlane[a][1]])) return false;
+    if (!S_.active.empty() && !S_.active[lin(c[0], c[1], c[2])]) return false;
+    return true;
+  }
+  std::size_t finestVoxel(const Index3& c) const {
+    const int s = S_.shift, n = o_.size;
+    return (static_cast<std::size_t>(std::min(c[2] << s, n - 1)) * n + std::min(c[1] << s, n - 1)) * n +
+           std::min(c[0] << s, n - 1);
+  }
+  const Mat3f* frameAt(const Index3& c) const {
+    if (!g_.frames) return nullptr;
+    return &g_.frames->data[finestVoxel(c)];
+  }
+
+  // Trilinear sample of all channels at continuous voxel position p.
+  void sampleTrilinear(const double p[3], float* out) const {
+    int i0[3];
+    double f[3];
+    for (int d = 0; d < 3; ++d) {
+      double fl = std::floor(p[d]);
+      i0[d] = static_cast<int>(fl);
+      f[d] = p[d] - fl;
+    }
+    const int C = S_.C;
+    for (int ch = 0; ch < C; ++ch) out[ch] = 0;
+    for (int corner = 0; corner < 8; ++corner) {
+      int x = wrapOrClamp(i0[0] + (corner & 1)), y = wrapOrClamp(i0[1] + ((corner >> 1) & 1)),
+          z = wrapOrClamp(i0[2] + ((corner >> 2) & 1));
+      double w = ((corner & 1) ? f[0] : 1 - f[0]) * (((corner >> 1) & 1) ? f[1] : 1 - f[1]) *
+                 (((corner >> 2) & 1) ? f[2] : 1 - f[2]);
+      if (w == 0) continue;
+      const float* v = &S_.val[lin(x, y, z) * C];
+      for (int ch = 0; ch < C; ++ch) out[ch] += static_cast<float>(w) * v[ch];
+    }
+  }
+
+  // The slice neighbourhood of centre c on axis a (N*N*C floats, exemplar layout).
+  void gather(int a, const Index3& c, float* out) const {
+    const int N = o_.taps, h = half(), C = S_.C, p = kPlane[a][0], q = kPlane[a][1];
+    const Mat3f* R = frameAt(c);
+    if (!R) {
+      for (int b = 0; b < N; ++b)
+        for (int t = 0; t < N; ++t) {
+          Index3 v = c;
+          v[p] = wrapOrClamp(c[p] + t - h);
+          v[q] = wrapOrClamp(c[q] + b - h);
+          const float* src = &S_.val[lin(v[0], v[1], v[2]) * C];
+          for (int ch = 0; ch < C; ++ch) *out++ = src[ch];
+        }
+      return;
+    }
+    const float* M = R->data();
+    for (int b = 0; b < N; ++b)
+      for (int t = 0; t < N; ++t) {
+        double du = t - h, dv = b - h, pos[3];
+        for (int d = 0; d < 3; ++d) pos[d] = c[d] + M[p * 3 + d] * du + M[q * 3 + d] * dv;
+        sampleTrilinear(pos, out);
+        out += C;
+      }
+  }
+
+  bool allowed(int a, const Index3& c, int anchor) const {
+    const ExemplarLevel& E = ex(a);
+    if (g_.transitionValue) {
+      float st = g_.transitionValue->data[finestVoxel(c)];
+      float et = E.transition[E.anchorPixel[anchor]];
+      if (!(std::abs(st - et) < g_.transitionThreshold)) return false;
+    }
+    if (g_.candidateAllowed) {
+      const int s = S_.shift;
+      if (!g_.candidateAllowed(finestVoxel(c), a, E.anchorX(anchor) << s, E.anchorY(anchor) << s)) return false;
+    }
+    return true;
+  }
+  bool restricted() const { return g_.transitionValue || g_.candidateAllowed; }
+
+  // ---------------------------------------------------------------- search
+  void search(int iteration, bool useAnn) {
+    const int N = o_.taps, C = S_.C, D = N * N * C;
+    const int slots = slotsPerAxis();
+    for (int a = 0; a < 3; ++a) {
+      if (!o_.axes[a]) continue;
+      const ExemplarLevel& E = ex(a);
+      const int d = E.pca.dims(), K = E.coherenceK;
+      const std::vector<int>& prev = S_.match[a];
+      std::vector<int> next(slots, -1);
+      std::vector<float> nd2(slots, 0.f);
+      parallelForDynamic(slots, 256, [&](std::int64_t s) {
+        Index3 c = unslot(a, static_cast<int>(s));
+        if (!isCentre(a, c)) return;
+        thread_local std::vector<float> q, y, full;
+        thread_local std::vector<int> cand, idx;
+        thread_local std::vector<float> dd;
+        q.resize(D);
+        y.resize(d);
+        full.resize(D);
+        gather(a, c, q.data());
+        E.pca.project(q.data(), y.data());
+        auto pcaDist = [&](int id) {
+          const float* e = E.projected.row(id).data();
+          float acc = 0;
+          for (int t = 0; t < d; ++t) {
+            float diff = y[t] - e[t];
+            acc += diff * diff;
+          }
+          return acc;
+        };
+        int best = -1;
+        float bestD = std::numeric_limits<float>::infinity();
+        auto consider = [&](int id) {
+          if (id < 0) return;
+          if (restricted() && !allowed(a, c, id)) return;
+          float dist = pcaDist(id);
+          if (dist < bestD) {
+            bestD = dist;
+            best = id;
+          }
+        };
+        const std::uint64_t key = hashKeys(o_.seed, 0x5ea2c4ULL, level_, iteration, a, s);
+        if (useAnn) {
+          int k = restricted() ? 16 : 1;
+          idx.resize(k);
+          dd.resize(k);
+          int found = E.ann.knn(y.data(), k, o_.annEps, idx.data(), dd.data());
+          for (int t = 0; t < found; ++t) consider(idx[t]);
+        } else {
+          cand.clear();
+          const int p = kPlane[a][0], qa = kPlane[a][1];
+          for (int dq = -1; dq <= 1; ++dq)
+            for (int dp = -1; dp <= 1; ++dp) {
+              Index3 cn = c;
+              if (o_.periodic) {
+                cn[p] = wrapOrClamp(c[p] + 2 * dp);
+                cn[qa] = wrapOrClamp(c[qa] + 2 * dq);
+              } else {
+                cn[p] = c[p] + 2 * dp;
+                cn[qa] = c[qa] + 2 * dq;
+                if (cn[p] < 0 || cn[p] >= S_.n || cn[qa] < 0 || cn[qa] >= S_.n) continue;
+              }
+              int m = prev[slot(a, cn)];
+              if (m < 0) continue;
+              int id = E.anchorAt(E.anchorX(m) - 2 * dp, E.anchorY(m) - 2 * dq);
+              if (id < 0) continue;
+              cand.push_back(id);
+            }
+          // The matches of the same centre in the two adjacent slices (along the normal):
+          // after upsampling, slices 2k and 2k+1 start from the same coarse match, and
+          // these candidates let them diverge.
+          for (int dn = -1; dn <= 1; dn += 2) {
+            Index3 cn = c;
+            cn[a] = c[a] + dn;
+            if (o_.periodic) cn[a] = wrapOrClamp(cn[a]);
+            else if (cn[a] < 0 || cn[a] >= S_.n) continue;
+            int m = prev[slot(a, cn)];
+            if (m >= 0) cand.push_back(m);
+          }
+          const std::size_t base = cand.size();
+          for (std::size_t t = 0; t < base; ++t)
+            for (int k = 0; k < K; ++k) cand.push_back(E.coherence[static_cast<std::size_t>(cand[t]) * K + k]);
+          const int nAnchors = static_cast<int>(E.anchorPixel.size());
+          for (int r = 0; r < o_.randomCandidates; ++r) cand.push_back(static_cast<int>(uniformInt(nAnchors, key, r)));
+          for (int id : cand) consider(id);
+          if (best < 0)  // every candidate was forbidden: a wider random search
+            for (int r = 0; r < 64 && best < 0; ++r) consider(static_cast<int>(uniformInt(nAnchors, key, 1000 + r)));
+        }
+        if (best < 0) best = prev[s] >= 0 ? prev[s] : 0;
+        E.neighbourhood(best, full.data());
+        float acc = 0;
+        for (int t = 0; t < D; ++t) {
+          float diff = q[t] - full[t];
+          acc += diff * diff;
+        }
+        next[s] = best;
+        nd2[s] = acc;
+      });
+      S_.match[a] = std::move(next);
+      S_.dist2[a] = std::move(nd2);
+    }
+  }
+
+  // Energy of the current matches, reduced in slot order.
+  void recordEnergy(int iteration, double seconds) {
+    double sumRms = 0, sumKopf = 0;
+    std::size_t count = 0;
+    const double taps = double(o_.taps) * o_.taps * S_.C;
+    for (int a = 0; a < 3; ++a)
+      for (std::size_t s = 0; s < S_.match[a].size(); ++s)
+        if (S_.match[a][s] >= 0) {
+          double d2 = S_.dist2[a][s];
+          sumRms += std::sqrt(d2 / taps);
+          sumKopf += std::pow(d2, o_.r / 2);
+          ++count;
+        }
+    IterationRecord r;
+    r.level = level_;
+    r.iteration = iteration;
+    r.size = S_.n;
+    r.energy = count ? sumRms / count : 0;
+    r.kopfEnergy = count ? sumKopf / count : 0;
+    r.seconds = seconds;
+    result_.iterations.push_back(r);
+  }
+
+  // ---------------------------------------------------------------- histograms
+  int bin(float v) const {
+    return std::clamp(static_cast<int>(v * o_.histogramBins / 256.0f), 0, o_.histogramBins - 1);
+  }
+
+  // Per-distinct-exemplar, per-pixel weight factor 1 / (1 + colour excess + index excess).
+  std::vector<std::vector<float>> histogramFactors() const {
+    const int B = o_.histogramBins, cc = colourC_;
+    std::vector<std::vector<float>> factors(distinct_.size());
+    // Solid colour histogram over active voxels (counts are order independent).
+    std::vector<double> hs(static_cast<std::size_t>(B) * cc, 0.0);
+    std::size_t nvox = 0;
+    if (o_.colourHistogramWeight > 0) {
+      const std::size_t V = S_.val.size() / S_.C;
+      for (std::size_t v = 0; v < V; ++v) {
+        if (!S_.active.empty() && !S_.active[v]) continue;
+        for (int ch = 0; ch < cc; ++ch) hs[ch * B + bin(S_.val[v * S_.C + ch])] += 1;
+        ++nvox;
+      }
+      for (double& h : hs) h /= std::max<std::size_t>(1, nvox);
+    }
+    for (std::size_t e = 0; e < distinct_.size(); ++e) {
+      const ExemplarLevel& E = distinct_[e].level[level_];
+      const int W = E.image.width, H = E.image.height, N = o_.taps, h = half();
+      const std::size_t P = static_cast<std::size_t>(W) * H;
+      std::vector<double> he(static_cast<std::size_t>(B) * cc, 0.0);
+      for (std::size_t px = 0; px < P; ++px)
+        for (int ch = 0; ch < cc; ++ch) he[ch * B + bin(E.image.v[px * E.image.channels + ch])] += 1.0 / P;
+      // Index histogram: coverage of each exemplar pixel by the matched windows (all axes
+      // that use this exemplar) against the coverage by uniformly used anchors.
+      std::vector<double> us(P, 0.0), ue(P, 0.0);
+      double totalS = 0, totalE = 0;
+      if (o_.indexHistogramWeight > 0) {
+        for (int id = 0; id < static_cast<int>(E.anchorPixel.size()); ++id) {
+          int x0 = E.anchorX(id) - h, y0 = E.anchorY(id) - h;
+          for (int b = 0; b < N; ++b)
+            for (int t = 0; t < N; ++t) ue[static_cast<std::size_t>(y0 + b) * W + x0 + t] += 1;
+        }
+        totalE = double(E.anchorPixel.size()) * N * N;
+        for (int a = 0; a < 3; ++a) {
+          if (exOf_[a] != static_cast<int>(e)) continue;
+          for (int m : S_.match[a]) {
+            if (m < 0) continue;
+            int x0 = E.anchorX(m) - h, y0 = E.anchorY(m) - h;
+            for (int b = 0; b < N; ++b)
+              for (int t = 0; t < N; ++t) us[static_cast<std::size_t>(y0 + b) * W + x0 + t] += 1;
+            totalS += N * N;
+          }
+        }
+      }
+      std::vector<float>& f = factors[e];
+      f.assign(P, 1.f);
+      for (std::size_t px = 0; px < P; ++px) {
+        double excess = 0;
+        if (o_.colourHistogramWeight > 0 && nvox > 0) {
+          double ex = 0;
+          for (int ch = 0; ch < cc; ++ch) {
+            int bb = bin(E.image.v[px * E.image.channels + ch]);
+            double hev = he[ch * B + bb];
+            if (hev > 0) ex += std::max(0.0, hs[ch * B + bb] / hev - 1.0);
+          }
+          excess += o_.colourHistogramWeight * ex;
+        }
+        if (o_.indexHistogramWeight > 0 && totalS > 0 && ue[px] > 0)
+          excess += o_.indexHistogramWeight * std::max(0.0, (us[px] / totalS) / (ue[px] / totalE) - 1.0);
+        f[px] = static_cast<float>(1.0 / (1.0 + excess));
+      }
+    }
+    return factors;
+  }
+
+  // Per-channel CDF transfer of the active voxels to the exemplar's distribution.
+  void histogramTransfer() {
+    // Target: all pixels of the used exemplars at this level (pooled).
+    const int cc = colourC_;
+    const std::size_t V = S_.val.size() / S_.C;
+    constexpr int kBins = 4096;
+    for (int ch = 0; ch < cc; ++ch) {
+      std::vector<float> target;
+      for (int a = 0; a < 3; ++a) {
+        if (exOf_[a] < 0) continue;
+        const ExemplarLevel& E = ex(a);
+        for (std::size_t px = 0; px < E.image.v.size() / E.image.channels; ++px)
+          target.push_back(E.image.v[px * E.image.channels + ch]);
+      }
+      std::sort(target.begin(), target.end());
+      std::vector<double> hist(kBins, 0.0);
+      auto fb = [&](float v) {
+        double x = std::clamp(v / 256.0 * kBins, 0.0, kBins - 1e-6);
+        return x;
+      };
+      std::size_t total = 0;
+      for (std::size_t v = 0; v < V; ++v) {
+        if (!S_.active.empty() && !S_.active[v]) continue;
+        hist[static_cast<int>(fb(S_.val[v * S_.C + ch]))] += 1;
+        ++total;
+      }
+      if (total == 0) continue;
+      std::vector<double> cum(kBins + 1, 0.0);
+      for (int b = 0; b < kBins; ++b) cum[b + 1] = cum[b] + hist[b];
+      const double T = static_cast<double>(target.size());
+      parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) {
+        if (!S_.active.empty() && !S_.active[v]) return;
+        float& x = S_.val[v * S_.C + ch];
+        double pos = fb(x);
+        int b = static_cast<int>(pos);
+        double rank = (cum[b] + (pos - b) * hist[b]) / total;  // in [0, 1]
+        double t = std::clamp(rank * T - 0.5, 0.0, T - 1);
+        std::size_t i0 = static_cast<std::size_t>(t);
+        std::size_t i1 = std::min<std::size_t>(i0 + 1, target.size() - 1);
+        double fr = t - i0;
+        x = static_cast<float>(target[i0] * (1 - fr) + target[i1] * fr);
+      });
+    }
+  }
+
+  // ---------------------------------------------------------------- optimisation
+  // Each voxel gathers the exemplar values that the matched neighbourhoods covering it
+  // propose (Kwatra 2005 / Kopf 2007 IRLS) and becomes their weighted mean, or with the
+  // discrete solver the proposal nearest to that mean.
+  void optimise(const std::vector<std::vector<float>>* factors, bool unitWeights) {
+    const int n = S_.n, C = S_.C, N = o_.taps, h = half();
+    std::vector<float> out(S_.val.size());
+    const double wexp = (o_.r - 2.0) / 2.0;
+    const double floorD2 = 1e-2 * N * N * C;
+    // Per-centre IRLS weights.
+    std::array<std::vector<float>, 3> w;
+    for (int a = 0; a < 3; ++a) {
+      if (!o_.axes[a]) continue;
+      w[a].assign(S_.match[a].size(), 0.f);
+      parallelFor(static_cast<std::int64_t>(w[a].size()), [&](std::int64_t s) {
+        if (S_.match[a][s] < 0) return;
+        w[a][s] = unitWeights ? 1.f : static_cast<float>(std::pow(std::max<double>(S_.dist2[a][s], floorD2), wexp));
+      });
+    }
+    const bool framed = g_.frames != nullptr;
+    parallelForDynamic(static_cast<std::int64_t>(n) * n, 16, [&](std::int64_t row) {
+      const int y = static_cast<int>(row % n), z = static_cast<int>(row / n);
+      constexpr int kMax = 4096;
+      thread_local std::vector<float> vals, wts;
+      vals.resize(static_cast<std::size_t>(kMax) * C);
+      wts.resize(kMax);
+      std::vector<double> mean(C);
+      for (int x = 0; x < n; ++x) {
+        const Index3 v{x, y, z};
+        const std::size_t lv = lin(x, y, z);
+        float* dst = &out[lv * C];
+        const float* old = &S_.val[lv * C];
+        if (!S_.active.empty() && !S_.active[lv]) {
+          for (int ch = 0; ch < C; ++ch) dst[ch] = old[ch];
+          continue;
+        }
+        int m = 0;
+        auto push = [&](const float* px, float wt) {
+          if (m >= kMax) return;
+          for (int ch = 0; ch < C; ++ch) vals[static_cast<std::size_t>(m) * C + ch] = px[ch];
+          wts[m++] = wt;
+        };
+        for (int a = 0; a < 3; ++a) {
+          if (!o_.axes[a]) continue;
+          const ExemplarLevel& E = ex(a);
+          const std::vector<float>* fac = factors ? &(*factors)[exOf_[a]] : nullptr;
+          const int p = kPlane[a][0], q = kPlane[a][1];
+          if (!framed) {
+            for (int b = 0; b < N; ++b) {
+              int cq = v[q] - (b - h);
+              if (o_.periodic) cq = ((cq % n) + n) % n;
+              if (!inPlaneRange(cq)) continue;
+              for (int t = 0; t < N; ++t) {
+                int cp = v[p] - (t - h);
+                if (o_.periodic) cp = ((cp % n) + n) % n;
+                if (!inPlaneRange(cp)) continue;
+                Index3 c = v;
+                c[p] = cp;
+                c[q] = cq;
+                int s = slot(a, c);
+                int id = S_.match[a][s];
+                if (id < 0) continue;
+                int ex0 = E.anchorX(id) + t - h, ey0 = E.anchorY(id) + b - h;
+                std::size_t px = static_cast<std::size_t>(ey0) * E.image.width + ex0;
+                float wt = w[a][s] * (fac ? (*fac)[px] : 1.f);
+                push(&E.image.v[px * C], wt);
+              }
+            }
+          } else {
+            optimiseFramed(a, v, E, fac, w[a], push);
+          }
+        }
+        if (m == 0) {
+          for (int ch = 0; ch < C; ++ch) dst[ch] = old[ch];
+          continue;
+        }
+        double wsum = 0;
+        std::fill(mean.begin(), mean.end(), 0.0);
+        for (int i = 0; i < m; ++i) {
+          wsum += wts[i];
+          for (int ch = 0; ch < C; ++ch) mean[ch] += double(wts[i]) * vals[static_cast<std::size_t>(i) * C + ch];
+        }
+        for (int ch = 0; ch < C; ++ch) mean[ch] /= wsum;
+        if (o_.solver == Solver::Best) {
+          int bestI = 0;
+          for (int i = 1; i < m; ++i)
+            if (wts[i] > wts[bestI]) bestI = i;
+          for (int ch = 0; ch < C; ++ch) dst[ch] = vals[static_cast<std::size_t>(bestI) * C + ch];
+        } else if (o_.solver == Solver::Average) {
+          for (int ch = 0; ch < C; ++ch) dst[ch] = static_cast<float>(mean[ch]);
+        } else {
+          int bestI = 0;
+          double bestD = std::numeric_limits<double>::infinity();
+          for (int i = 0; i < m; ++i) {
+            double d = 0;
+            for (int ch = 0; ch < C; ++ch) {
+              double diff = vals[static_cast<std::size_t>(i) * C + ch] - mean[ch];
+              d += diff * diff;
+            }
+            if (d < bestD) {
+              bestD = d;
+              bestI = i;
+            }
+          }
+          for (int ch = 0; ch < C; ++ch) dst[ch] = vals[static_cast<std::size_t>(bestI) * C + ch];
+        }
+      }
+    });
+    S_.val = std::move(out);
+  }
+
+  // The framed (rotated-neighbourhood) gather: every centre c whose rotated slice
+  // neighbourhood passes within half a voxel of v contributes the exemplar value at v's
+  // in-plane position (bilinear), weighted by (1 - distance to the slice plane).
+  template <class Push>
+  void optimiseFramed(int a, const Index3& v, const ExemplarLevel& E, const std::vector<float>* fac,
+                      const std::vector<float>& w, Push& push) const {
+    const int n = S_.n, C = S_.C, N = o_.taps, h = half(), p = kPlane[a][0], q = kPlane[a][1];
+    const int rad = static_cast<int>(std::ceil(h * 1.4143)) + 1;
+    std::vector<float> px(C);
+    for (int dz = -rad; dz <= rad; ++dz)
+      for (int dy = -rad; dy <= rad; ++dy)
+        for (int dx = -rad; dx <= rad; ++dx) {
+          Index3 c{v[0] + dx, v[1] + dy, v[2] + dz};
+          bool ok = true;
+          for (int d = 0; d < 3; ++d) {
+            if (o_.periodic) c[d] = ((c[d] % n) + n) % n;
+            else if (c[d] < 0 || c[d] >= n) ok = false;
+          }
+          if (!ok || (c[p] & 1) || (c[q] & 1) || !isCentre(a, c)) continue;
+          int s = slot(a, c);
+          int id = S_.match[a][s];
+          if (id < 0) continue;
+          const float* M = frameAt(c)->data();
+          const double off[3] = {-double(dx), -double(dy), -double(dz)};  // v - c
+          double lp = 0, lq = 0, ln = 0;
+          for (int d = 0; d < 3; ++d) {
+            lp += M[p * 3 + d] * -off[d];
+            lq += M[q * 3 + d] * -off[d];
+            ln += M[a * 3 + d] * -off[d];
+          }
+          if (std::abs(ln) >= 0.5) continue;
+          double fx = lp + h, fy = lq + h;
+          if (fx < 0 || fy < 0 || fx > N - 1 || fy > N - 1) continue;
+          double ex = E.anchorX(id) - h + fx, ey = E.anchorY(id) - h + fy;
+          int x0 = static_cast<int>(std::floor(ex)), y0 = static_cast<int>(std::floor(ey));
+          double ax = ex - x0, ay = ey - y0;
+          int x1 = std::min(x0 + 1, E.image.width - 1), y1 = std::min(y0 + 1, E.image.height - 1);
+          for (int ch = 0; ch < C; ++ch)
+            px[ch] = static_cast<float>((1 - ay) * ((1 - ax) * E.image.at(x0, y0, ch) + ax * E.image.at(x1, y0, ch)) +
+                                        ay * ((1 - ax) * E.image.at(x0, y1, ch) + ax * E.image.at(x1, y1, ch)));
+          std::size_t pix = static_cast<std::size_t>(std::lround(ey)) * E.image.width + std::lround(ex);
+          float wt = w[s] * static_cast<float>(1.0 - std::abs(ln)) * (fac ? (*fac)[pix] : 1.f);
+          push(px.data(), wt);
+        }
+  }
+
+  // ---------------------------------------------------------------- level setup
+  void buildActive() {
+    S_.active.clear();
+    if (!g_.mask) return;
+    const int n = S_.n, s = S_.shift, f = 1 << s, N = o_.size;
+    std::vector<std::uint8_t> act(static_cast<std::size_t>(n) * n * n, 0);
+    parallelFor(n, [&](std::int64_t z) {
+      for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) {
+          bool any = false;
+          for (int zz = int(z) * f; zz < std::min(N, int(z + 1) * f) && !any; ++zz)
+            for (int yy = y * f; yy < std::min(N, (y + 1) * f) && !any; ++yy)
+              for (int xx = x * f; xx < std::min(N, (x + 1) * f) && !any; ++xx)
+                any = g_.mask->data[(static_cast<std::size_t>(zz) * N + yy) * N + xx] != 0;
+          act[lin(x, y, int(z))] = any;
+        }
+    });
+    // Dilate by taps/2 (separable box max), so the mask's neighbourhoods are synthesised too.
+    const int r = half();
+    for (int d = 0; d < 3; ++d) {
+      std::vector<std::uint8_t> tmp(act.size(), 0);
+      parallelFor(static_cast<std::int64_t>(n) * n, [&](std::int64_t line) {
+        int u = static_cast<int>(line % n), w2 = static_cast<int>(line / n);
+        for (int t = 0; t < n; ++t) {
+          std::uint8_t any = 0;
+          for (int k = -r; k <= r && !any; ++k) {
+            int tt = t + k;
+            if (o_.periodic) tt = ((tt % n) + n) % n;
+            else if (tt < 0 || tt >= n) continue;
+            Index3 c{};
+            c[d] = tt;
+            c[(d + 1) % 3] = u;
+            c[(d + 2) % 3] = w2;
+            any = act[lin(c[0], c[1], c[2])];
+          }
+          Index3 c{};
+          c[d] = t;
+          c[(d + 1) % 3] = u;
+          c[(d + 2) % 3] = w2;
+          tmp[lin(c[0], c[1], c[2])] = any;
+        }
+      });
+      act = std::move(tmp);
+    }
+    S_.active = std::move(act);
+  }
+
+  void randomInit() {
+    const int n = S_.n, C = S_.C;
+    S_.val.assign(static_cast<std::size_t>(n) * n * n * C, 0.f);
+    int a0 = o_.axes[2] ? 2 : (o_.axes[1] ? 1 : 0);
+    const ExemplarLevel& E = ex(a0);
+    const std::uint64_t P = static_cast<std::uint64_t>(E.image.width) * E.image.height;
+    parallelFor(static_cast<std::int64_t>(n) * n * n, [&](std::int64_t v) {
+      std::uint64_t px = uniformInt(P, o_.seed, 0x1417ULL, level_, v);
+      for (int ch = 0; ch < C; ++ch) S_.val[v * C + ch] = E.image.v[px * C + ch];
+    });
+  }
+
+  void randomMatches() {
+    for (int a = 0; a < 3; ++a) {
+      S_.match[a].assign(o_.axes[a] ? slotsPerAxis() : 0, -1);
+      S_.dist2[a].assign(S_.match[a].size(), 0.f);
+      if (!o_.axes[a]) continue;
+      const int nA = static_cast<int>(ex(a).anchorPixel.size());
+      parallelFor(static_cast<std::int64_t>(S_.match[a].size()), [&](std::int64_t s) {
+        if (isCentre(a, unslot(a, static_cast<int>(s))))
+          S_.match[a][s] = static_cast<int>(uniformInt(nA, o_.seed, 0xa11ULL, level_, a, s));
+      });
+    }
+  }
+
+  // Trilinear upsampling of the coarser solid (Kopf 2007: each level starts from the
+  // upsampled previous one); voxels outside the active region keep their random values.
+  void upsampleValues(const LevelState& coarse) {
+    const int n = S_.n, C = S_.C, nc = coarse.n;
+    auto cw = [&](int c) { return o_.periodic ? ((c % nc) + nc) % nc : std::clamp(c, 0, nc - 1); };
+    parallelFor(static_cast<std::int64_t>(n) * n, [&](std::int64_t row) {
+      const int y = static_cast<int>(row % n), z = static_cast<int>(row / n);
+      for (int x = 0; x < n; ++x) {
+        const std::size_t lv = lin(x, y, z);
+        if (!S_.active.empty() && !S_.active[lv]) continue;
+        const double p[3] = {(x + 0.5) / 2 - 0.5, (y + 0.5) / 2 - 0.5, (z + 0.5) / 2 - 0.5};
+        int i0[3];
+        double f[3];
+        for (int d = 0; d < 3; ++d) {
+          i0[d] = static_cast<int>(std::floor(p[d]));
+          f[d] = p[d] - i0[d];
+        }
+        float* dst = &S_.val[lv * C];
+        for (int ch = 0; ch < C; ++ch) dst[ch] = 0;
+        for (int k = 0; k < 8; ++k) {
+          double w = ((k & 1) ? f[0] : 1 - f[0]) * ((k & 2) ? f[1] : 1 - f[1]) * ((k & 4) ? f[2] : 1 - f[2]);
+          const int cx = cw(i0[0] + (k & 1)), cy = cw(i0[1] + ((k >> 1) & 1)), cz = cw(i0[2] + ((k >> 2) & 1));
+          const float* src = &coarse.val[((static_cast<std::size_t>(cz) * nc + cy) * nc + cx) * C];
+          for (int ch = 0; ch < C; ++ch) dst[ch] += static_cast<float>(w * src[ch]);
+        }
+      }
+    });
+  }
+
+  // Coherent upsampling of the coarser level's matches (anchor 2p + 2 delta): they seed
+  // the k-coherence candidates of the first search.
+  void upsampleMatches(const LevelState& coarse, const std::array<const ExemplarLevel*, 3>& coarseEx) {
+    const int nc = coarse.n;
+    for (int a = 0; a < 3; ++a) {
+      S_.match[a].assign(o_.axes[a] ? slotsPerAxis() : 0, -1);
+      S_.dist2[a].assign(S_.match[a].size(), 0.f);
+      if (!o_.axes[a]) continue;
+      const ExemplarLevel& E = ex(a);
+      const ExemplarLevel& Ec = *coarseEx[a];
+      const int p = kPlane[a][0], q = kPlane[a][1], h2c = (nc + 1) / 2;
+      const int nA = static_cast<int>(E.anchorPixel.size());
+      const int loX = E.anchorX(0), loY = E.anchorY(0), hiX = E.anchorX(nA - 1), hiY = E.anchorY(nA - 1);
+      parallelFor(static_cast<std::int64_t>(S_.match[a].size()), [&](std::int64_t s) {
+        Index3 c = unslot(a, static_cast<int>(s));
+        if (!isCentre(a, c)) return;
+        Index3 cc{c[0] / 2, c[1] / 2, c[2] / 2};
+        int dp = 0, dq = 0;
+        Index3 pc = cc;
+        pc[p] = cc[p] & ~1;
+        pc[q] = cc[q] & ~1;
+        if (!o_.periodic) {  // bounded coarse centres live in [h, nc - taps + h]
+          const int lo = half(), hi = nc - o_.taps + half();
+          pc[p] = std::clamp(pc[p], lo, hi);
+          pc[q] = std::clamp(pc[q], lo, hi);
+        }
+        dp = cc[p] - pc[p];
+        dq = cc[q] - pc[q];
+        int cs = (pc[a] * h2c + pc[q] / 2) * h2c + pc[p] / 2;
+        int m = coarse.match[a][cs];
+        int id;
+        if (m >= 0) {
+          int X = 2 * (Ec.anchorX(m) + dp) + (c[p] & 1), Y = 2 * (Ec.anchorY(m) + dq) + (c[q] & 1);
+          X = std::clamp(X, loX, hiX);
+          Y = std::clamp(Y, loY, hiY);
+          id = E.anchorAt(X, Y);
+        } else {
+          id = static_cast<int>(uniformInt(nA, o_.seed, 0xa12ULL, level_, a, s));
+        }
+        S_.match[a][s] = id;
+      });
+    }
+  }
+
+  void computeCoverage() {
+    const int N = o_.taps, h = half();
+    for (int a = 0; a < 3; ++a) {
+      if (!o_.axes[a]) continue;
+      const ExemplarLevel& E = ex(a);
+      std::vector<double> use(static_cast<std::size_t>(E.image.width) * E.image.height, 0.0);
+      double total = 0;
+      for (int m : S_.match[a]) {
+        if (m < 0) continue;
+        for (int b = 0; b < N; ++b)
+          for (int t = 0; t < N; ++t)
+            use[static_cast<std::size_t>(E.anchorY(m) - h + b) * E.image.width + E.anchorX(m) - h + t] += 1;
+        total += N * N;
+      }
+      std::size_t used = 0;
+      double mx = 0;
+      for (double u : use) {
+        used += u > 0;
+        mx = std::max(mx, u);
+      }
+      result_.coverage[a] = double(used) / use.size();
+      result_.maxUse[a] = total > 0 ? mx / (total / use.size()) : 0;
+    }
+  }
+};
+
+SynthResult Engine::run() {
+  const int L = o_.levels;
+  int totalIt = 0, doneIt = 0;
+  for (int it : o_.iterations) totalIt += it;
+  LevelState coarse;
+  std::array<const ExemplarLevel*, 3> coarseEx{nullptr, nullptr, nullptr};
+  for (level_ = 0; level_ < L; ++level_) {
+    Stopwatch lsw;
+    LevelState st;
+    st.shift = L - 1 - level_;
+    st.n = o_.size >> st.shift;
+    st.C = C_;
+    st.colourC = colourC_;
+    S_ = std::move(st);
+    buildActive();
+    randomInit();
+    if (level_ == 0) {
+      randomMatches();
+    } else {
+      upsampleValues(coarse);
+      upsampleMatches(coarse, coarseEx);
+      if (o_.histogramTransfer) histogramTransfer();
+    }
+    const bool ann = o_.search == SearchMode::Ann || level_ < o_.annLevels;
+    for (int it = 0; it < o_.iterations[level_]; ++it) {
+      Stopwatch isw;
+      search(it, ann);
+      auto factors = histogramFactors();
+      optimise(&factors, false);
+      if (o_.histogramTransfer) histogramTransfer();
+      recordEnergy(it, isw.seconds());
+      ++doneIt;
+      progress_.update("synthesis", double(doneIt) / totalIt);
+    }
+    result_.stages[fmt::format("level{}", level_)] = lsw.seconds();
+    if (level_ + 1 < L) {
+      coarse = std::move(S_);
+      for (int a = 0; a < 3; ++a) coarseEx[a] = o_.axes[a] ? &ex(a) : nullptr;
+    }
+  }
+  level_ = L - 1;
+  // Final search on the final solid, so coverage and the last energy describe the output.
+  {
+    Stopwatch isw;
+    search(o_.iterations[L - 1], o_.search == SearchMode::Ann || level_ < o_.annLevels);
+    recordEnergy(o_.iterations[L - 1], isw.seconds());
+    result_.iterations.back().iteration = -1;  // marks the final measurement
+  }
+  computeCoverage();
+  // Output.
+  const int n = S_.n;
+  Grid grid;
+  grid.size = {n, n, n};
+  result_.channels = colourC_;
+  const std::size_t V = static_cast<std::size_t>(n) * n * n;
+  auto outside = [&](std::size_t v) { return g_.mask && !g_.mask->data[v]; };
+  auto q8 = [](float x) { return static_cast<std::uint8_t>(std::clamp(std::lround(x), 0L, 255L)); };
+  if (colourC_ == 1) {
+    result_.gray = Volume<std::uint8_t>(grid);
+    for (std::size_t v = 0; v < V; ++v) result_.gray.data[v] = outside(v) ? 0 : q8(S_.val[v * C_]);
+  } else {
+    result_.rgb = Volume<RGB8>(grid);
+    for (std::size_t v = 0; v < V; ++v)
+      for (int ch = 0; ch < 3; ++ch) result_.rgb.data[v][ch] = outside(v) ? 0 : q8(S_.val[v * C_ + ch]);
+  }
+  return std::move(result_);
+}
+
+}  // namespace
+
+SynthResult synthesize(const std::array<const Exemplar*, 3>& exemplars, const SynthOptions& options,
+                       const Guidance& guidance, const Progress& progress) {
+  Engine e(exemplars, options, guidance, progress);
+  return e.run();
+}
+
+SynthResult synthesize(const Exemplar& exemplar, const SynthOptions& options, const Guidance& guidance,
+                       const Progress& progress) {
+  return synthesize({&exemplar, &exemplar, &exemplar}, options, guidance, progress);
+}
+
+}  // namespace anatex::synth
