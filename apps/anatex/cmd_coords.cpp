@@ -10,6 +10,8 @@
 #include "anatex/io/report.h"
 #include "anatex/medial/interpolate.h"
 #include "anatex/medial/mrep_io.h"
+#include "anatex/io/png_io.h"
+#include "anatex/render/slices.h"
 #include "common.h"
 
 namespace anatex::cli {
@@ -94,6 +96,7 @@ void runCoords(CoordsArgs& a) {
     writeImage(out.path("regions.nii.gz"), mc.regions.regions);
     writeImage(out.path("transition.nii.gz"), mc.regions.transition);
     if (a.opt.computeStreamlines) writeVtk(out.path("streamlines.vtk"), mc.streamlines);
+    writePng(out.path("preview.png"), coordinatePreview(mc.field, mc.regions.regions));
     if (model) {
       TriMesh b = impliedBoundary(*model, 4, 8);
       writeObj(out.path("boundary.obj"), b);

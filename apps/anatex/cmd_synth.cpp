@@ -140,6 +140,8 @@ void run(SynthCli& a) {
   P["coherence_k"] = o.coherenceK;
   P["random_candidates"] = o.randomCandidates;
   P["solver"] = a.solver;
+  P["mode_steps"] = o.modeSteps;
+  P["mode_bandwidth"] = o.modeBandwidth;
   P["colour_histogram"] = o.colourHistogramWeight;
   P["index_histogram"] = o.indexHistogramWeight;
   P["histogram_transfer"] = o.histogramTransfer;
@@ -218,6 +220,8 @@ void registerSynth(CLI::App& app) {
   sub->add_option("--coherence-k", a->o.coherenceK, "k-coherence set size")->capture_default_str();
   sub->add_option("--random-candidates", a->o.randomCandidates, "Random candidates per query")->capture_default_str();
   sub->add_option("--solver", a->solver, "discrete or average")->capture_default_str();
+  sub->add_option("--mode-steps", a->o.modeSteps, "Mean-shift steps of the discrete solver")->capture_default_str();
+  sub->add_option("--mode-bandwidth", a->o.modeBandwidth, "Mean-shift bandwidth (x spread)")->capture_default_str();
   sub->add_option("--colour-histogram", a->o.colourHistogramWeight, "Colour histogram re-weighting lambda")
       ->capture_default_str();
   sub->add_option("--index-histogram", a->o.indexHistogramWeight, "Index histogram re-weighting lambda")

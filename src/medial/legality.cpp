@@ -25,19 +25,19 @@ LegalityReport checkLegality(const MRep& m, int n) {
     Vec3 S = (A.S + B.S + C.S) / 3.0;
     return (b1 - b0).cross(b2 - b0).dot(S);
   };
+  // |e1 x e2| |S|: det / scale is the sine of the angle between the spoke and the sheet
   auto scaleOf = [&](const std::array<int, 3>& t) {
     const auto &A = L.nodes[t[0]], &B = L.nodes[t[1]], &C = L.nodes[t[2]];
-    double e = std::max((B.p - A.p).norm(), (C.p - A.p).norm());
-    double s = (A.S.norm() + B.S.norm() + C.S.norm()) / 3.0;
-    return e * e * s;
+    return (B.p - A.p).cross(C.p - A.p).norm() * ((A.S + B.S + C.S) / 3.0).norm();
   };
+  const double kTangent = 0.05;  // spokes within ~3 degrees of the sheet count as tangent
   // majority sign per side
   long votes[2] = {0, 0};
   for (std::size_t k = 0; k < L.triangles.size(); ++k) {
     int side = L.trianglePart[k] == PartSide0 ? 0 : L.trianglePart[k] == PartSide1 ? 1 : -1;
     if (side < 0) continue;
     double d = det(L.triangles[k], 0.0);
-    if (std::abs(d) > 1e-6 * scaleOf(L.triangles[k])) votes[side] += d > 0 ? 1 : -1;
+    if (std::abs(d) > kTangent * scaleOf(L.triangles[k])) votes[side] += d > 0 ? 1 : -1;
   }
   auto record = [&](const std::array<int, 3>& t, int side, double tau, const char* what) {
     ++rep.failures;
@@ -53,7 +53,7 @@ LegalityReport checkLegality(const MRep& m, int n) {
     ++rep.trianglesChecked;
     double scale = scaleOf(t);
     double d0 = det(t, 0.0);
-    if (std::abs(d0) <= 1e-6 * scale) continue;
+    if (!(scale > 0) || std::abs(d0) <= kTangent * scale) continue;
     if (votes[side] != 0 && (d0 > 0) != (votes[side] > 0)) {
       record(t, side, 0.0, "spoke on the wrong side of the sheet");
       continue;
@@ -61,7 +61,7 @@ LegalityReport checkLegality(const MRep& m, int n) {
     for (int q = 1; q <= 8; ++q) {
       double tau = q / 8.0;
       double d = det(t, tau);
-      if (d * d0 <= 0 || std::abs(d) < 1e-9 * scale) {
+      if (d * d0 <= 0) {
         record(t, side, tau, "spokes cross");
         break;
       }

@@ -73,19 +73,45 @@ struct Bend {
   }
 };
 
-MRep bendModel(const MRep& canonical, const Bend& phi) {
-  MRep m = canonical;
-  for (auto& at : m.atoms) {
-    Vec3 x = phi(at.x);
-    for (auto& sp : at.spokes) {
-      Vec3 S = phi(at.x + sp.r * sp.U) - x;
-      sp = {S.normalized(), S.norm()};
+// A slab figure swept along the bending map's centreline: the medial sheet is the strip
+// p(u, v) = C(x) + y W(x), x = (u - 1/2) L (L the centreline's length), y = (2v - 1) w(u);
+// the spokes are the sheet normals +-n with length r = c(u, v) (half the thickness);
+// border atoms carry an in-sheet crest spoke (outward, diagonal at the corners) of the
+// same length, so the crest folds are half-cylinders and the corners quarter-spheres.
+// With |grad c| small and bending radii larger than c this s-rep is legal and close to
+// medial.
+MRep slabModel(const Bend& phi, int rows, int cols, const std::function<double(double)>& width,
+               const std::function<double(double, double)>& thickness) {
+  MRep m;
+  m.rows = rows;
+  m.cols = cols;
+  m.topology = GridTopology::Quad;
+  m.atoms.resize(static_cast<std::size_t>(rows) * cols);
+  const double L = 2 * phi.halfLength;
+  auto P = [&](double u, double v) { return phi(Vec3((u - 0.5) * L, (2 * v - 1) * width(u), 0.0)); };
+  for (int i = 0; i < rows; ++i) {
+    for (int j = 0; j < cols; ++j) {
+      double u = static_cast<double>(i) / (rows - 1), v = static_cast<double>(j) / (cols - 1);
+      const double h = 1e-4;
+      Vec3 pu = (P(std::min(1.0, u + h), v) - P(std::max(0.0, u - h), v)).normalized();
+      Vec3 pv = (P(u, std::min(1.0, v + h)) - P(u, std::max(0.0, v - h))).normalized();
+      Vec3 n = pu.cross(pv).normalized();
+      MedialAtom& at = m.atom(i, j);
+      at.x = P(u, v);
+      double r = thickness(u, v);
+      at.spokes[0] = {n, r};
+      at.spokes[1] = {-n, r};
+      bool border = i == 0 || j == 0 || i == rows - 1 || j == cols - 1;
+      if (border) {
+        Vec3 out = Vec3::Zero();
+        if (i == 0) out -= pu;
+        if (i == rows - 1) out += pu;
+        if (j == 0) out -= pv;
+        if (j == cols - 1) out += pv;
+        out -= out.dot(n) * n;
+        at.crest = Spoke{out.normalized(), r};
+      }
     }
-    if (at.crest) {
-      Vec3 S = phi(at.x + at.crest->r * at.crest->U) - x;
-      at.crest = Spoke{S.normalized(), S.norm()};
-    }
-    at.x = x;
   }
   return m;
 }
@@ -96,9 +122,8 @@ MRep phantomModel(const PhantomOptions& o) {
   o.validate();
   if (o.shape == "ellipsoid") return ellipsoidMRep(o.axes, 17, 17);
   if (o.shape == "scm") {
-    EllipsoidAxes e{70, 7.5, 4.5};
     Bend phi;
-    // an arc of radius 160 mm in the sagittal-ish plane, running up from the sternum
+    // a gentle arc of radius 160 mm running up from the sternum, twisted by 40 degrees
     phi.curve = [](double l) {
       double R = 160, ang = l * 70.0 / R;
       return Vec3(R * (1 - std::cos(ang)) * 0.6, R * (1 - std::cos(ang)) * 0.8, R * std::sin(ang));
@@ -106,13 +131,18 @@ MRep phantomModel(const PhantomOptions& o) {
     phi.up = Vec3(1, -0.5, 0).normalized();
     phi.twist = [](double x) { return (x / 70.0) * (20.0 * M_PI / 180.0); };
     phi.build();
-    MRep m = bendModel(ellipsoidMRep(e, 21, 9), phi);
+    // spindle: widest and thickest in the belly, tapering to the tendons
+    auto width = [](double u) { return 3.0 + 5.0 * std::sin(M_PI * u); };
+    auto thick = [](double u, double v) {
+      double across = 1.0 - 0.25 * (2 * v - 1) * (2 * v - 1);
+      return (1.6 + 3.2 * std::sin(M_PI * u)) * across;
+    };
+    MRep m = slabModel(phi, 21, 7, width, thick);
     m.name = "scm";
     m.regions = {"u", {0.15, 0.85}};
     return m;
   }
   if (o.shape == "mandible") {
-    EllipsoidAxes e{75, 14, 5};
     Bend phi;
     // U in the axial plane: chin anterior (-y in LPS), rami running back (+y)
     phi.curve = [](double l) {
@@ -121,23 +151,31 @@ MRep phantomModel(const PhantomOptions& o) {
     };
     phi.up = Vec3::UnitZ();
     phi.build();
-    MRep m = bendModel(ellipsoidMRep(e, 25, 9), phi);
+    auto width = [](double u) { return 11.0 + 2.0 * std::sin(M_PI * u); };  // half height, mm
+    auto thick = [](double u, double v) {
+      double across = 1.0 - 0.2 * (2 * v - 1) * (2 * v - 1);
+      return (4.0 + 1.0 * std::sin(M_PI * u)) * across;
+    };
+    MRep m = slabModel(phi, 25, 7, width, thick);
     m.name = "mandible";
     m.regions = {"tau", {0.5, 0.7}};
     return m;
   }
-  // thyroid
-  EllipsoidAxes e{60, 9, 7};
+  // thyroid: down the left lobe, across in front of the trachea, up the right lobe
   Bend phi;
   phi.curve = [](double l) {
-    // down the left lobe, across in front of the trachea, up the right lobe
     double th = l * 1.6;
     return Vec3(22 * std::sin(th), -12 * std::cos(th), -26 * std::cos(th) + 6);
   };
   phi.up = Vec3(0, -1, 0);
-  phi.scale = [](double x) { return 1.0 - 0.55 * std::exp(-(x / 14.0) * (x / 14.0)); };
   phi.build();
-  MRep m = bendModel(ellipsoidMRep(e, 25, 9), phi);
+  auto isthmus = [](double u) { return 1.0 - 0.6 * std::exp(-((u - 0.5) / 0.09) * ((u - 0.5) / 0.09)); };
+  auto width = [&](double u) { return (3.0 + 6.0 * std::pow(std::sin(M_PI * u), 0.5)) * isthmus(u); };
+  auto thick = [&](double u, double v) {
+    double across = 1.0 - 0.3 * (2 * v - 1) * (2 * v - 1);
+    return (2.0 + 4.0 * std::pow(std::sin(M_PI * u), 0.5)) * isthmus(u) * across;
+  };
+  MRep m = slabModel(phi, 25, 7, width, thick);
   m.name = "thyroid";
   m.regions = {};
   return m;

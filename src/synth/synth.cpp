@@ -41,6 +41,8 @@ void SynthOptions::validate() const {
   if (!(indexHistogramWeight >= 0)) fail("--index-histogram must be >= 0 (got {})", indexHistogramWeight);
   if (histogramBins < 2 || histogramBins > 256) fail("histogram bins must be in 2..256 (got {})", histogramBins);
   if (!(featureWeight >= 0)) fail("--feature-weight must be >= 0 (got {})", featureWeight);
+  if (modeSteps < 0 || modeSteps > 20) fail("--mode-steps must be in 0..20 (got {})", modeSteps);
+  if (!(modeBandwidth > 0)) fail("--mode-bandwidth must be > 0 (got {})", modeBandwidth);
   if (!axes[0] && !axes[1] && !axes[2]) fail("--axes must name at least one of x, y, z");
 }
 
@@ -684,6 +686,33 @@ class Engine {
         } else if (o_.solver == Solver::Average) {
           for (int ch = 0; ch < C; ++ch) dst[ch] = static_cast<float>(mean[ch]);
         } else {
+          // Mode seeking: a few mean-shift steps from the weighted mean with a Gaussian
+          // kernel of half the contributions' weighted spread, then the nearest proposal.
+          double var = 0;
+          for (int i = 0; i < m; ++i)
+            for (int ch = 0; ch < C; ++ch) {
+              double diff = vals[static_cast<std::size_t>(i) * C + ch] - mean[ch];
+              var += wts[i] * diff * diff;
+            }
+          var /= wsum;
+          const double inv2s2 = 1.0 / (2.0 * std::max(1.0, o_.modeBandwidth * o_.modeBandwidth * var));
+          std::vector<double> acc(C);
+          for (int step = 0; step < o_.modeSteps; ++step) {
+            double ws = 0;
+            std::fill(acc.begin(), acc.end(), 0.0);
+            for (int i = 0; i < m; ++i) {
+              double d = 0;
+              for (int ch = 0; ch < C; ++ch) {
+                double diff = vals[static_cast<std::size_t>(i) * C + ch] - mean[ch];
+                d += diff * diff;
+              }
+              double k = wts[i] * std::exp(-d * inv2s2);
+              ws += k;
+              for (int ch = 0; ch < C; ++ch) acc[ch] += k * vals[static_cast<std::size_t>(i) * C + ch];
+            }
+            if (ws <= 0) break;
+            for (int ch = 0; ch < C; ++ch) mean[ch] = acc[ch] / ws;
+          }
           int bestI = 0;
           double bestD = std::numeric_limits<double>::infinity();
           for (int i = 0; i < m; ++i) {

@@ -516,7 +516,26 @@ TEST_P(TotalSegmentator, DoneWhenCriteria) {
   EXPECT_LE(r.tauMin, 0.05);
   EXPECT_GE(r.tauMax, 0.95);
   EXPECT_TRUE(sameGrid(r.field.x2u.grid, labels.grid));
-  if (c.muscle) EXPECT_GE(along, 0.9);
+  if (c.muscle) {
+    EXPECT_GE(along, 0.9);
+    // Sanity on a muscle only ~5-9 voxels thick in-plane and cut by the scan at both
+    // ends: u runs cranio-caudally, v medio-laterally, tau has a real interior, and the
+    // cut faces (open grid edges) are not boundary.
+    Samples s = samples(r.field);
+    EXPECT_GE(std::abs(spearman(s.u, s.z)), 0.95);
+    EXPECT_GE(std::abs(spearman(s.v, s.x)), 0.9);
+    const double inner = std::count_if(s.tau.begin(), s.tau.end(), [](double t) { return t < 0.5; }) /
+                         static_cast<double>(s.tau.size());
+    EXPECT_GT(inner, 0.1);
+    EXPECT_LT(inner, 0.9);
+    const double zCut = labels.grid.indexToWorld(0, 0, 0)[2];
+    double endMin = 1;
+    for (std::size_t n = 0; n < s.z.size(); ++n)
+      if (std::abs(s.z[n] - zCut) < 1e-3) endMin = std::min(endMin, s.tau[n]);
+    EXPECT_LE(endMin, 0.1);
+    std::printf("[ label %d ] Spearman(u, z) %.3f Spearman(v, x) %.3f fraction tau < 0.5: %.2f\n", c.label,
+                spearman(s.u, s.z), spearman(s.v, s.x), inner);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Labels, TotalSegmentator,

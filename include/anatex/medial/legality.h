@@ -9,8 +9,9 @@
 // must keep the sign it has at tau = 0 (a sign change means neighbouring spokes crossed:
 // the Jacobian of (u, v, tau) -> x is non-positive there), and that sign must be the
 // majority sign of the side (otherwise the spoke points through the medial sheet).
-// Triangles whose J(0) is within 1e-6 of zero relative to their size (spokes tangent to
-// the sheet, as at an ellipsoid's rim) are skipped.
+// Triangles whose spokes are within about 3 degrees of the sheet (|J(0)| below
+// 0.05 |(p1 - p0) x (p2 - p0)| |S|: spokes tangent to the sheet, as at a rim or crest) are
+// not judged: there a sub-voxel waviness of the interpolated sheet flips the sign.
 #include <cstddef>
 #include <string>
 #include <vector>

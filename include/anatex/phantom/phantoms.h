@@ -12,8 +12,8 @@
 //  * "thyroid": two lobes (45 mm tall) joined by a thin isthmus in front of the trachea,
 //    one figure bent into a U in the coronal plane and bowed forwards; no regions.
 // The bent phantoms are the ellipsoid s-rep of their size mapped through a smooth
-// bending map Phi (centreline with a twisting frame); atoms go to Phi(x) and spoke tips
-// to Phi(x + r U). Their label is the scan conversion of their own m-rep.
+// bending map Phi (centreline with a twisting frame); atoms go to Phi(x) and spokes to
+// DPhi(x) S (the Jacobian keeps crest spokes in the bent sheet). Their label is the scan conversion of their own m-rep.
 // The CT (int16, HU) has air (-1000) outside an elliptic body cylinder of soft tissue
 // (40 HU), the structure in it (muscle 60, gland 90, bone: 250 marrow / 700 / 1300 HU
 // by tau region), plus seeded Gaussian noise (sigma 12 HU): deterministic for a seed.

@@ -110,6 +110,8 @@ struct SynthOptions {
   int coherenceK = 4;       // --coherence-k: k-coherence set size
   int randomCandidates = 2; // --random-candidates: random anchors per query (k-coherence)
   Solver solver = Solver::Discrete;  // --solver average|discrete
+  int modeSteps = 3;             // --mode-steps: mean-shift steps of the discrete solver
+  double modeBandwidth = 0.5;    // --mode-bandwidth: kernel sigma / spread of the proposals
   double colourHistogramWeight = 1.0;  // --colour-histogram: lambda_c (0: off)
   double indexHistogramWeight = 1.0;   // --index-histogram: lambda_i (0: off)
   int histogramBins = 16;              // colour histogram bins per channel
