@@ -65,8 +65,10 @@ if(ANATEX_BUILD_TESTS)
         ANATEX_CLI="${CMAKE_BINARY_DIR}/bin/anatex")
       set_target_properties(test_${stage} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests)
       add_dependencies(test_${stage} anatex_cli)
+      # Passive OpenMP waiting: libgomp's default spinning makes small parallel loops 10-30x
+      # slower when the (2-core) machine is shared with other work.
       gtest_discover_tests(test_${stage} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60
-                           PROPERTIES TIMEOUT 600)
+                           PROPERTIES TIMEOUT 600 ENVIRONMENT "OMP_WAIT_POLICY=passive")
     endif()
   endforeach()
 endif()

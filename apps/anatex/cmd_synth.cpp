@@ -130,6 +130,7 @@ void run(SynthCli& a) {
   P["levels"] = o.levels;
   P["iterations"] = o.iterations;
   P["taps"] = o.taps;
+  P["step"] = o.step;
   P["r"] = o.r;
   P["exemplar_size"] = o.exemplarSize;
   P["pca_variance"] = o.pcaVariance;
@@ -209,6 +210,7 @@ void registerSynth(CLI::App& app) {
   sub->add_option("--levels", a->o.levels, "Pyramid levels")->capture_default_str();
   sub->add_option("--iterations", a->iterations, "Iterations per level, coarse first (default 6 4 3)");
   sub->add_option("--taps", a->o.taps, "Neighbourhood size N (N x N)")->capture_default_str();
+  sub->add_option("--step", a->o.step, "Centre spacing in slice planes")->capture_default_str();
   sub->add_option("--r", a->o.r, "Robust energy exponent (IRLS)")->capture_default_str();
   sub->add_option("--exemplar-size", a->o.exemplarSize, "Downsample exemplars to this longer side (0: keep)")
       ->capture_default_str();

@@ -32,5 +32,6 @@ void registerPhantom(CLI::App& app);
 void registerCoords(CLI::App& app);
 void registerSynth(CLI::App&);
 void registerMetrics(CLI::App&);
+void registerDemo(CLI::App& app);
 
 }  // namespace anatex::cli

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   anatex::cli::registerCoords(app);
   anatex::cli::registerSynth(app);
   anatex::cli::registerMetrics(app);
+  anatex::cli::registerDemo(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

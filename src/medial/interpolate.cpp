@@ -22,6 +22,12 @@ Vec3 slerp(const Vec3& a, const Vec3& b, double t) {
   double c = std::clamp(a.dot(b), -1.0, 1.0);
   double phi = std::acos(c);
   if (phi < 1e-6) return ((1 - t) * a + t * b).normalized();
+  if (phi > M_PI - 1e-6) {
+    // antipodal: rotate a about a fixed axis normal to it (any great circle would do)
+    Vec3 helper = std::abs(a[0]) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+    Vec3 axis = a.cross(helper).normalized();
+    return std::cos(t * M_PI) * a + std::sin(t * M_PI) * axis.cross(a);
+  }
   double sp = std::sin(phi);
   return (std::sin((1 - t) * phi) / sp) * a + (std::sin(t * phi) / sp) * b;
 }

@@ -124,23 +124,63 @@ Volume<float> channel(const Volume<Vec3f>& v, int c) {
 
 namespace anatex {
 
+namespace {
+// Crops `img` (a slice of `axis`) to the mask's bounding box + margin and resizes it
+// (nearest neighbour) to physical proportions with its longer side `target` pixels.
+Image2D cropAndScale(const Image2D& img, const Grid& g, int axis, const int lo[3], const int hi[3], int target) {
+  // slice columns/rows -> voxel axes, see the orientation table in slices.h
+  int ca = axis == 0 ? 1 : 0, ra = axis == 2 ? 1 : 2;
+  int x0 = lo[ca], x1 = hi[ca];
+  int y0, y1;
+  if (ra == 2) {  // rows run from max k at the top
+    y0 = g.size[2] - 1 - hi[2];
+    y1 = g.size[2] - 1 - lo[2];
+  } else {
+    y0 = lo[ra];
+    y1 = hi[ra];
+  }
+  double wmm = (x1 - x0 + 1) * g.spacing[ca], hmm = (y1 - y0 + 1) * g.spacing[ra];
+  double scale = target / std::max(wmm, hmm);
+  int W = std::max(1, static_cast<int>(std::lround(wmm * scale))), H = std::max(1, static_cast<int>(std::lround(hmm * scale)));
+  Image2D out(W, H, img.channels);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      int sx = std::min(x1, x0 + static_cast<int>((x + 0.5) / W * (x1 - x0 + 1)));
+      int sy = std::min(y1, y0 + static_cast<int>((y + 0.5) / H * (y1 - y0 + 1)));
+      for (int c = 0; c < img.channels; ++c) out.at(x, y, c) = img.at(sx, sy, c);
+    }
+  return out;
+}
+}  // namespace
+
 Image2D coordinatePreview(const CoordinateField& F, const MaskVolume& regions) {
   const Grid& g = F.mask.grid;
   Vec3 c = Vec3::Zero();
   std::size_t n = 0;
+  int lo[3] = {g.size[0], g.size[1], g.size[2]}, hi[3] = {-1, -1, -1};
   for (std::size_t q = 0; q < g.voxelCount(); ++q)
     if (F.mask[q]) {
-      auto [i, j, k] = g.unlinear(q);
-      c += Vec3(i, j, k);
+      auto ijk = g.unlinear(q);
+      c += Vec3(ijk[0], ijk[1], ijk[2]);
       ++n;
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], ijk[a]);
+        hi[a] = std::max(hi[a], ijk[a]);
+      }
     }
-  if (n) c /= static_cast<double>(n);
+  if (!n) fail("preview: the coordinate field is empty");
+  c /= static_cast<double>(n);
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::max(0, lo[a] - 3);
+    hi[a] = std::min(g.size[a] - 1, hi[a] + 3);
+  }
   Volume<float> ch[3] = {channel(F.x2u, 0), channel(F.x2u, 1), channel(F.x2u, 2)};
   std::vector<Image2D> cells;
   for (int axis : {2, 1, 0}) {
     int index = std::clamp(static_cast<int>(std::lround(c[axis])), 0, g.size[axis] - 1);
-    for (int q = 0; q < 3; ++q) cells.push_back(sliceImage(ch[q], axis, index, 0.0, 1.0, viridis, &F.mask));
-    cells.push_back(labelSliceImage(regions, axis, index));
+    for (int q = 0; q < 3; ++q)
+      cells.push_back(cropAndScale(sliceImage(ch[q], axis, index, 0.0, 1.0, viridis, &F.mask), g, axis, lo, hi, 160));
+    cells.push_back(cropAndScale(labelSliceImage(regions, axis, index), g, axis, lo, hi, 160));
   }
   return montage(cells, 4);
 }

@@ -43,6 +43,10 @@ void SynthOptions::validate() const {
   if (!(featureWeight >= 0)) fail("--feature-weight must be >= 0 (got {})", featureWeight);
   if (modeSteps < 0 || modeSteps > 20) fail("--mode-steps must be in 0..20 (got {})", modeSteps);
   if (!(modeBandwidth > 0)) fail("--mode-bandwidth must be > 0 (got {})", modeBandwidth);
+  if (step < 1 || step > taps) fail("--step must be in 1..--taps (got {})", step);
+  if (!periodic && ((taps / 2) % step != 0 || ((size >> (levels - 1)) - taps / 2) % step != 0))
+    fail("--step {} must divide taps/2 and (coarsest size - taps/2) for a bounded solid", step);
+  if (periodic && (size >> (levels - 1)) % step != 0) fail("--step {} must divide the coarsest size {}", step, size >> (levels - 1));
   if (!axes[0] && !axes[1] && !axes[2]) fail("--axes must name at least one of x, y, z");
 }
 
@@ -254,23 +258,27 @@ class Engine {
     return std::clamp(c, 0, n - 1);
   }
   int half() const { return o_.taps / 2; }
-  int slotsPerAxis() const { return S_.n * ((S_.n + 1) / 2) * ((S_.n + 1) / 2); }
+  int st() const { return o_.step; }
+  int slotsPerAxis() const {
+    const int hs = (S_.n + st() - 1) / st();
+    return S_.n * hs * hs;
+  }
   // Centre slot of voxel c on axis a (in-plane coordinates must be even).
   int slot(int a, const Index3& c) const {
-    const int h2 = (S_.n + 1) / 2;
-    return (c[a] * h2 + c[kPlane[a][1]] / 2) * h2 + c[kPlane[a][0]] / 2;
+    const int h2 = (S_.n + st() - 1) / st();
+    return (c[a] * h2 + c[kPlane[a][1]] / st()) * h2 + c[kPlane[a][0]] / st();
   }
   Index3 unslot(int a, int s) const {
-    const int h2 = (S_.n + 1) / 2;
+    const int h2 = (S_.n + st() - 1) / st();
     Index3 c{};
-    c[kPlane[a][0]] = 2 * (s % h2);
+    c[kPlane[a][0]] = st() * (s % h2);
     s /= h2;
-    c[kPlane[a][1]] = 2 * (s % h2);
+    c[kPlane[a][1]] = st() * (s % h2);
     c[a] = s / h2;
     return c;
   }
   bool inPlaneRange(int v) const {  // a centre's in-plane coordinate is allowed
-    if (v < 0 || v >= S_.n || (v & 1)) return false;
+    if (v < 0 || v >= S_.n || (v % st())) return false;
     if (o_.periodic) return true;
     return v >= half() && v <= S_.n - o_.taps + half();
   }
@@ -408,16 +416,16 @@ class Engine {
             for (int dp = -1; dp <= 1; ++dp) {
               Index3 cn = c;
               if (o_.periodic) {
-                cn[p] = wrapOrClamp(c[p] + 2 * dp);
-                cn[qa] = wrapOrClamp(c[qa] + 2 * dq);
+                cn[p] = wrapOrClamp(c[p] + st() * dp);
+                cn[qa] = wrapOrClamp(c[qa] + st() * dq);
               } else {
-                cn[p] = c[p] + 2 * dp;
-                cn[qa] = c[qa] + 2 * dq;
+                cn[p] = c[p] + st() * dp;
+                cn[qa] = c[qa] + st() * dq;
                 if (cn[p] < 0 || cn[p] >= S_.n || cn[qa] < 0 || cn[qa] >= S_.n) continue;
               }
               int m = prev[slot(a, cn)];
               if (m < 0) continue;
-              int id = E.anchorAt(E.anchorX(m) - 2 * dp, E.anchorY(m) - 2 * dq);
+              int id = E.anchorAt(E.anchorX(m) - st() * dp, E.anchorY(m) - st() * dq);
               if (id < 0) continue;
               cand.push_back(id);
             }
@@ -751,7 +759,7 @@ class Engine {
             if (o_.periodic) c[d] = ((c[d] % n) + n) % n;
             else if (c[d] < 0 || c[d] >= n) ok = false;
           }
-          if (!ok || (c[p] & 1) || (c[q] & 1) || !isCentre(a, c)) continue;
+          if (!ok || (c[p] % st()) || (c[q] % st()) || !isCentre(a, c)) continue;
           int s = slot(a, c);
           int id = S_.match[a][s];
           if (id < 0) continue;
@@ -890,7 +898,7 @@ class Engine {
       if (!o_.axes[a]) continue;
       const ExemplarLevel& E = ex(a);
       const ExemplarLevel& Ec = *coarseEx[a];
-      const int p = kPlane[a][0], q = kPlane[a][1], h2c = (nc + 1) / 2;
+      const int p = kPlane[a][0], q = kPlane[a][1], h2c = (nc + st() - 1) / st();
       const int nA = static_cast<int>(E.anchorPixel.size());
       const int loX = E.anchorX(0), loY = E.anchorY(0), hiX = E.anchorX(nA - 1), hiY = E.anchorY(nA - 1);
       parallelFor(static_cast<std::int64_t>(S_.match[a].size()), [&](std::int64_t s) {
@@ -899,20 +907,20 @@ class Engine {
         Index3 cc{c[0] / 2, c[1] / 2, c[2] / 2};
         int dp = 0, dq = 0;
         Index3 pc = cc;
-        pc[p] = cc[p] & ~1;
-        pc[q] = cc[q] & ~1;
+        pc[p] = cc[p] / st() * st();
+        pc[q] = cc[q] / st() * st();
         if (!o_.periodic) {  // bounded coarse centres live in [h, nc - taps + h]
-          const int lo = half(), hi = nc - o_.taps + half();
+          const int lo = (half() + st() - 1) / st() * st(), hi = (nc - o_.taps + half()) / st() * st();
           pc[p] = std::clamp(pc[p], lo, hi);
           pc[q] = std::clamp(pc[q], lo, hi);
         }
         dp = cc[p] - pc[p];
         dq = cc[q] - pc[q];
-        int cs = (pc[a] * h2c + pc[q] / 2) * h2c + pc[p] / 2;
+        int cs = (pc[a] * h2c + pc[q] / st()) * h2c + pc[p] / st();
         int m = coarse.match[a][cs];
         int id;
         if (m >= 0) {
-          int X = 2 * (Ec.anchorX(m) + dp) + (c[p] & 1), Y = 2 * (Ec.anchorY(m) + dq) + (c[q] & 1);
+          int X = 2 * (Ec.anchorX(m) + dp), Y = 2 * (Ec.anchorY(m) + dq);
           X = std::clamp(X, loX, hiX);
           Y = std::clamp(Y, loY, hiY);
           id = E.anchorAt(X, Y);

@@ -41,6 +41,7 @@ Volume<float> channel(const Volume<Vec3f>& v, int c);
 namespace anatex {
 struct CoordinateField;
 // Preview of a coordinate field: rows = axial, coronal and sagittal slices through the
-// mask's centroid; columns = u, v, tau (viridis, black outside) and `regions` (labels).
+// mask's centroid, cropped to the mask and drawn to physical proportions (160 px on the
+// longer side); columns = u, v, tau (viridis, black outside) and `regions` (labels).
 Image2D coordinatePreview(const CoordinateField& field, const MaskVolume& regions);
 }  // namespace anatex

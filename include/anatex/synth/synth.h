@@ -99,6 +99,7 @@ struct SynthOptions {
   int levels = 3;           // --levels: pyramid levels, coarse to fine
   std::vector<int> iterations = {6, 4, 3};  // --iterations: per level, coarse first
   int taps = 8;             // --taps: neighbourhood N (N x N), even
+  int step = 2;             // --step: centre spacing in the slice plane (Kopf's "step 2")
   double r = 0.8;           // --r: robust exponent of the energy (IRLS)
   int exemplarSize = 128;   // --exemplar-size: exemplars are box-downsampled so that the
                             //   longer side is at most this (0: keep)

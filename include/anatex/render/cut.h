@@ -1,0 +1,63 @@
+#pragma once
+// Cut images: an arbitrary plane through textured structures over the CT in gray
+// (the paper's clipping-plane views, figures 10 and 11, as flat 2-D images).
+//
+// Image geometry (world LPS mm): the image is centred on plane.point and lies in the
+// plane; it is seen from the side the normal points to (the viewer looks along -n).
+//   up    = options.up projected onto the plane and normalised (when options.up is
+//           within 1 degree of the normal, world -y (anterior) is used instead, and if
+//           that is parallel too, world +x);
+//   right = up x n  (so (right, up, n) is right-handed and right is the viewer's right).
+// Pixel (x, y), row 0 at the top, is the world point
+//   plane.point + (x - (width-1)/2) * pixelSize * right - (y - (height-1)/2) * pixelSize * up.
+// Colour of a pixel: the first structure (list order) whose mask (nearest voxel) is set
+// there draws its texture (mask-weighted trilinear), blended over what lies below with
+// `textureOpacity`; elsewhere the CT (trilinear HU through `window`) in gray; where the
+// point is outside the CT grid and no structure covers it, `background`.
+// Output: Image2D, 3 channels (RGB).
+#include <string>
+
+#include "anatex/core/image2d.h"
+#include "anatex/core/progress.h"
+#include "anatex/render/scene.h"
+
+namespace anatex {
+
+struct CutOptions {
+  Plane plane;
+  Vec3 up = Vec3::UnitZ();    // preferred image-up direction (default superior)
+  double pixelSize = 0.5;     // mm per pixel, > 0
+  int width = 256;            // pixels, 1..16384
+  int height = 256;
+  CtWindow window;            // W 400 L 40 (soft tissue)
+  double textureOpacity = 1;  // in [0, 1]: 1 = texture only, 0 = CT only
+  RGB8 background{0, 0, 0};
+  // Throws anatex::Error naming the field: "cut.plane.normal", "cut.pixelSize",
+  // "cut.width", "cut.height", "cut.up", "cut.window.width", "cut.textureOpacity".
+  void validate() const;
+};
+
+// The image axes of a cut (see above): unit right and up vectors in world space.
+struct CutFrame {
+  Vec3 right, up, normal;
+};
+CutFrame cutFrame(const Plane& plane, const Vec3& preferredUp);
+
+// World position of the centre of pixel (x, y) (fractional pixels allowed).
+Vec3 cutPixelToWorld(const CutOptions& options, double x, double y);
+
+// Sets width and height so that the image covers the mask's voxels (projected onto
+// the plane, measured from plane.point, symmetric) plus `marginMM`, at options.pixelSize;
+// sizes are capped at 4096.
+void fitCutToMask(CutOptions& options, const MaskVolume& mask, double marginMM);
+
+// Renders the cut. Throws anatex::Error (from validate()) for bad options or scene.
+// Deterministic and thread-count independent.
+Image2D renderCut(const RenderScene& scene, const CutOptions& options, const Progress& progress = {});
+
+// Also returns, per pixel, 1 + the index of the structure drawn there (0: none), for
+// measurements on the structure's pixels (tests, figures).
+Image2D renderCut(const RenderScene& scene, const CutOptions& options, std::vector<int>& structureAtPixel,
+                  const Progress& progress = {});
+
+}  // namespace anatex

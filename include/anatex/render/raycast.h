@@ -1,0 +1,118 @@
+#pragma once
+// 3-D cutaway illustrations: a CPU ray caster (headless, no GPU) that draws textured
+// structures as shaded solids inside the CT rendered as volume context, with clipping
+// planes that cut both open (the paper's figures 10-12 and its MGR combination with CT).
+//
+// Camera (world LPS mm). The camera looks at `target` (default: the centre of the
+// scene's bounding box) from the direction
+//   c = (sin(az) cos(el), -cos(az) cos(el), sin(el))     (az, el in degrees)
+// i.e. azimuth 0, elevation 0 is a front view (camera anterior, looking posterior, +y),
+// azimuth 90 views from the patient's left, elevation 90 from above. The view direction
+// is forward = -c; image up = (-sin(az) sin(el), cos(az) sin(el), cos(el)) (superior at
+// el = 0); image right = forward x up (the patient's left at the image right in a front
+// view, as when facing the patient). Row 0 is the top of the image.
+//  * orthographic (fieldOfViewDeg == 0, default): parallel rays; the image width covers
+//    the scene's bounding-sphere diameter / zoom (mm); height by the pixel aspect (square
+//    pixels).
+//  * perspective (fieldOfViewDeg > 0): the eye sits at the distance where the bounding
+//    sphere fills the horizontal field of view at zoom 1; zoom narrows the field
+//    (tan(half angle) / zoom).
+// Clipping planes (at most 6): each removes the half-space its normal points into,
+// {x : (x - point) . n > 0}; what is kept is where all planes keep (a convex block).
+// With `wedge` true, only the intersection of the removed half-spaces is removed
+// instead (a corner/wedge cut out of the scene, as in textbook cutaways). The CT and
+// the structures are clipped alike.
+// Structures: the ray stops at the first point inside a structure: where the smoothed
+// mask (binomial filter [1 4 6 4 1]/16 per axis) reaches 1/2, refined by bisection, or
+// where the ray enters the kept region through a clip plane with the point inside the
+// mask (nearest voxel): the cut face. Colour = texture there (mask-weighted trilinear)
+// times the shade  ambient + diffuse * max(0, n . l), with the light a headlight
+// (l = -forward), n = -gradient of the smoothed mask on the surface and the clip plane's
+// unit normal on a cut face (faces towards the camera). ambient + diffuse = 1 by default,
+// so a cut face perpendicular to the view shows the texture's colour unchanged.
+// CT: emission-absorption, front to back, one sample per `stepSize` mm from the first
+// kept point, colour and opacity from the transfer function of the trilinear HU value,
+// opacity per sample alpha = 1 - (1 - a)^(stepSize / 1 mm) (a is per mm). The ray ends
+// at a structure (opaque: its shaded colour takes the remaining transmittance), at
+// accumulated opacity >= 0.995, or where it leaves the scene; background takes the rest.
+// Empty space: a coarse occupancy grid (cells of 8 CT voxels) marks where the CT is
+// visible under the transfer function or a structure may be; rays jump over empty cells.
+// Deterministic: every pixel is computed alone, so images are the same for any thread
+// count. Output: Image2D, 3 channels (RGB).
+#include <string>
+#include <vector>
+
+#include "anatex/core/image2d.h"
+#include "anatex/core/progress.h"
+#include "anatex/render/scene.h"
+
+namespace anatex {
+
+struct Camera {
+  double azimuth = 0;         // degrees, finite
+  double elevation = 0;       // degrees, in [-90, 90]
+  double zoom = 1;            // > 0; 2 shows half the width
+  double fieldOfViewDeg = 0;  // 0: orthographic; else in (0, 170)
+  bool autoTarget = true;     // true: look at the scene's bounding-box centre
+  Vec3 target = Vec3::Zero(); // world mm, used when autoTarget is false
+};
+
+// A piecewise-linear transfer function on HU: colour (0..1 per channel) and opacity
+// per mm, linearly interpolated between points (sorted by strictly increasing hu),
+// constant beyond the first and last point.
+struct TransferPoint {
+  double hu = 0;
+  double r = 0, g = 0, b = 0;
+  double opacity = 0;  // per mm, in [0, 1]
+};
+struct TransferFunction {
+  std::vector<TransferPoint> points;
+  // The default: transparent below -300 HU (air, lung); soft tissue (-100..200 HU) a
+  // faint flesh tone at opacity 0.004/mm; bone from 250 HU rising to an ivory 0.3/mm at
+  // 1000 HU and above.
+  static TransferFunction ctDefault();
+  void validate(const std::string& field) const;  // e.g. "render.transferFunction"
+};
+
+struct CutawayOptions {
+  int width = 512, height = 512;  // pixels, 1..8192
+  Camera camera;
+  std::vector<Plane> clipPlanes;  // at most 6
+  bool wedge = false;             // see above
+  TransferFunction transfer = TransferFunction::ctDefault();
+  double stepSize = 0;            // mm; 0: half the smallest CT spacing (or structure spacing)
+  double ambient = 0.3, diffuse = 0.7;  // each in [0, 1]
+  RGB8 background{250, 250, 250};
+  // Throws anatex::Error naming the field, e.g. "render.camera.azimuth",
+  // "render.camera.zoom", "render.clipPlanes[2].normal", "render.transferFunction.points[1].hu".
+  void validate() const;
+};
+
+// The camera's frame for a scene (what renderCutaway uses): eye/ray geometry in world mm.
+struct CameraFrame {
+  Vec3 forward, up, right;
+  Vec3 target;
+  double viewWidth = 0;      // mm covered by the image width at the target (orthographic)
+  double eyeDistance = 0;    // perspective: eye = target - forward * eyeDistance
+  double tanHalfFov = 0;     // perspective: tan of half the horizontal field of view
+  bool perspective = false;
+};
+CameraFrame cameraFrame(const RenderScene& scene, const CutawayOptions& options);
+
+// The ray through the centre of pixel (x, y): origin (on the near side of the scene for
+// orthographic views, the eye for perspective ones) and unit direction.
+void cameraRay(const CameraFrame& frame, int width, int height, double x, double y, Vec3& origin, Vec3& direction);
+
+struct CutawayStats {
+  double seconds = 0;
+  double preparationSeconds = 0;  // smoothing masks, occupancy grid
+  std::size_t samples = 0;        // CT/structure sample points evaluated
+  std::size_t cellsSkipped = 0;   // empty occupancy cells jumped over
+};
+
+// Renders the cutaway. Progress stage "render", fraction = rows done / height; a
+// callback returning false cancels (anatex::Cancelled).
+Image2D renderCutaway(const RenderScene& scene, const CutawayOptions& options, const Progress& progress = {},
+                      CutawayStats* stats = nullptr);
+
+}  // namespace anatex

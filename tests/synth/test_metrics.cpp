@@ -1,0 +1,89 @@
+// Tests of the solid-texture metrics on known cases.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "anatex/core/random.h"
+#include "anatex/synth/metrics.h"
+
+using namespace anatex;
+using namespace anatex::synth;
+
+namespace {
+Image2D structured(int w, int h) {
+  Image2D img(w, h, 1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      double v = 128 + 50 * std::sin(x * 0.7) * std::cos(y * 0.45) + 40 * (uniform01(5, x, y) - 0.5);
+      img.at(x, y, 0) = static_cast<std::uint8_t>(std::clamp(v, 0.0, 255.0));
+    }
+  return img;
+}
+
+MetricsOptions fastOptions() {
+  MetricsOptions o;
+  o.exemplarSize = 0;
+  o.spacings = {1, 2};
+  o.samplesPerOrientation = 600;
+  o.exemplarSamples = 300;
+  o.annEps = 0.f;
+  return o;
+}
+}  // namespace
+
+TEST(SynthMetrics, StackedExemplarHasZeroEnergyInItsOwnPlane) {
+  const int W = 40, H = 40, D = 24;
+  Image2D ex = structured(W, H);
+  // V(x, y, z) = E(x, y): every z slice is the exemplar.
+  Grid g;
+  g.size = {W, H, D};
+  Volume<std::uint8_t> v(g);
+  for (int z = 0; z < D; ++z)
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) v.at(x, y, z) = ex.at(x, y, 0);
+  // Centres whose neighbourhoods (spacing <= 2) stay inside the exemplar's extent.
+  Volume<std::uint8_t> mask(g, 0);
+  for (int z = 0; z < D; ++z)
+    for (int y = 8; y < H - 8; ++y)
+      for (int x = 8; x < W - 8; ++x) mask.at(x, y, z) = 1;
+  MetricsOptions o = fastOptions();
+  nlohmann::json m = computeMetrics(toSamples(v), {&ex, &ex, &ex}, o, &mask);
+  for (const char* s : {"1", "2"}) {
+    EXPECT_LT(m["energy"][s]["z"].get<double>(), 1e-3) << s;
+    EXPECT_GT(m["energy"][s]["x"].get<double>(), 5.0) << s;   // constant along z: unlike E
+    EXPECT_GT(m["energy"][s]["oblique_xy"].get<double>(), 1.0) << s;
+    EXPECT_GE(m["completeness"][s]["exemplar_own"].get<double>(), 0.0);
+    EXPECT_LT(m["completeness"][s]["solid_to_exemplar"].get<double>(),
+              m["completeness"][s]["exemplar_own"].get<double>());
+  }
+  EXPECT_NEAR(m["histogram"]["l1"][0].get<double>(), 0.0, 0.25);
+  EXPECT_GT(m["coverage"]["1"]["fraction_used"].get<double>(), 0.0);
+}
+
+TEST(SynthMetrics, ConstantSolidScoresBadlyOnCompletenessAndSpectrum) {
+  const int W = 40, H = 40;
+  Image2D ex = structured(W, H);
+  Grid g;
+  g.size = {24, 24, 24};
+  double mean = 0;
+  for (auto p : ex.pixels) mean += p;
+  mean /= ex.pixels.size();
+  Volume<std::uint8_t> flat(g, static_cast<std::uint8_t>(std::lround(mean)));
+  nlohmann::json m = computeMetrics(toSamples(flat), {&ex, &ex, &ex}, fastOptions());
+  EXPECT_GT(m["completeness"]["1"]["ratio"].get<double>(), 1.5);
+  EXPECT_GT(m["spectrum"]["1"]["axes"].get<double>(), 0.9);  // no covariance at all
+  EXPECT_NEAR(m["histogram"]["std_deviation_pct"][0].get<double>(), -100.0, 1e-6);
+  EXPECT_LT(m["coverage"]["1"]["fraction_used"].get<double>(), 0.5);
+}
+
+TEST(SynthMetrics, ValidatesInput) {
+  Image2D ex = structured(40, 40);
+  Image2D rgb(40, 40, 3);
+  Grid g;
+  g.size = {16, 16, 16};
+  Volume<std::uint8_t> v(g, 100);
+  EXPECT_THROW(computeMetrics(toSamples(v), {&rgb, &rgb, &rgb}, fastOptions()), Error);
+  MetricsOptions bad = fastOptions();
+  bad.spacings = {};
+  EXPECT_THROW(computeMetrics(toSamples(v), {&ex, &ex, &ex}, bad), Error);
+}

@@ -1,0 +1,409 @@
+// Tests of the solid synthesis engine (issue 3): PCA and ANN against brute force,
+// k-coherence sets, determinism across thread counts, periodicity, histogram matching,
+// the guidance hooks and option validation.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <random>
+
+#include "anatex/core/parallel.h"
+#include "anatex/core/random.h"
+#include "anatex/io/png_io.h"
+#include "anatex/synth/neighbourhood.h"
+#include "anatex/synth/synth.h"
+
+using namespace anatex;
+using namespace anatex::synth;
+
+namespace {
+
+// A deterministic blob texture: noise background with random bright and dark discs.
+Image2D blobExemplar(int w, int h, int channels, std::uint64_t seed = 7) {
+  Image2D img(w, h, channels);
+  std::vector<float> v(static_cast<std::size_t>(w) * h, 0.f);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) v[y * w + x] = 90.f + 30.f * static_cast<float>(uniform01(seed, 1, x, y));
+  const int discs = w * h / 40;
+  for (int d = 0; d < discs; ++d) {
+    double cx = uniform01(seed, 2, d) * w, cy = uniform01(seed, 3, d) * h, r = 2 + 3 * uniform01(seed, 4, d);
+    float val = uniform01(seed, 5, d) < 0.5 ? 40.f : 210.f;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        if ((x - cx) * (x - cx) + (y - cy) * (y - cy) < r * r) v[y * w + x] = val;
+  }
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int c = 0; c < channels; ++c)
+        img.at(x, y, c) = static_cast<std::uint8_t>(std::clamp(v[y * w + x] * (1.0f - 0.15f * c), 0.f, 255.f));
+  return img;
+}
+
+SynthOptions smallOptions(int size, bool periodic) {
+  SynthOptions o;
+  o.size = size;
+  o.periodic = periodic;
+  o.levels = 2;
+  o.iterations = {3, 2};
+  o.exemplarSize = 0;
+  return o;
+}
+
+std::vector<double> channelStats(const SynthResult& r, int c, bool stdev) {
+  double s = 0, s2 = 0;
+  std::size_t n = r.channels == 1 ? r.gray.size() : r.rgb.size();
+  for (std::size_t v = 0; v < n; ++v) {
+    double x = r.channels == 1 ? r.gray.data[v] : r.rgb.data[v][c];
+    s += x;
+    s2 += x * x;
+  }
+  double m = s / n;
+  return {m, std::sqrt(std::max(0.0, s2 / n - m * m))};
+}
+
+std::vector<double> imageStats(const Image2D& img, int c) {
+  double s = 0, s2 = 0;
+  std::size_t n = static_cast<std::size_t>(img.width) * img.height;
+  for (std::size_t p = 0; p < n; ++p) {
+    double x = img.pixels[p * img.channels + c];
+    s += x;
+    s2 += x * x;
+  }
+  double m = s / n;
+  return {m, std::sqrt(std::max(0.0, s2 / n - m * m))};
+}
+
+}  // namespace
+
+TEST(SynthPca, RecoversLowRankStructureAndIsOrthonormal) {
+  // 2000 samples in 24-D with a decaying spectrum sigma_i = exp(-i/3).
+  const int n = 2000, D = 24;
+  Eigen::MatrixXf rows(n, D);
+  for (int i = 0; i < n; ++i)
+    for (int d = 0; d < D; ++d) rows(i, d) = static_cast<float>(normal01(3, i, d) * std::exp(-d / 3.0) + 5.0);
+  Pca p = Pca::fit(rows, 0.95, 32);
+  ASSERT_GE(p.explained, 0.95);
+  ASSERT_LT(p.dims(), D);
+  Eigen::MatrixXf I = p.basis.transpose() * p.basis;
+  EXPECT_LT((I - Eigen::MatrixXf::Identity(p.dims(), p.dims())).norm(), 1e-4);
+  // The leading component is the first coordinate axis (largest variance), up to sign.
+  EXPECT_GT(std::abs(p.basis(0, 0)), 0.95);
+  // Projected variances equal the eigenvalues; the brute-force projection agrees.
+  Eigen::MatrixXf y = p.project(rows);
+  for (int c = 0; c < p.dims(); ++c) {
+    double var = (y.col(c).array() - y.col(c).mean()).square().sum() / (n - 1);
+    EXPECT_NEAR(var, p.variance[c], 1e-2 * p.variance[0]);
+  }
+  std::vector<float> one(p.dims());
+  p.project(rows.row(17).eval().data(), one.data());
+  for (int c = 0; c < p.dims(); ++c) EXPECT_NEAR(one[c], y(17, c), 1e-3);
+}
+
+TEST(SynthAnn, ExactAndApproximateSearchAgainstBruteForce) {
+  const int n = 3000, d = 12, Q = 300;
+  std::vector<float> pts(static_cast<std::size_t>(n) * d), qs(static_cast<std::size_t>(Q) * d);
+  for (int i = 0; i < n * d; ++i) pts[i] = static_cast<float>(normal01(11, i) * std::exp(-(i % d) / 6.0));
+  for (int i = 0; i < Q * d; ++i) qs[i] = static_cast<float>(normal01(12, i) * std::exp(-(i % d) / 6.0));
+  AnnIndex ann;
+  ann.build(pts.data(), n, d);
+  ASSERT_EQ(ann.size(), n);
+  int exactHits = 0, approxHits = 0;
+  for (int q = 0; q < Q; ++q) {
+    int best = -1;
+    float bd = 1e30f;
+    for (int i = 0; i < n; ++i) {
+      float acc = 0;
+      for (int t = 0; t < d; ++t) acc += (pts[i * d + t] - qs[q * d + t]) * (pts[i * d + t] - qs[q * d + t]);
+      if (acc < bd) bd = acc, best = i;
+    }
+    int idx[3];
+    float dist[3];
+    ASSERT_EQ(ann.knn(&qs[q * d], 3, 0.f, idx, dist), 3);
+    exactHits += idx[0] == best;
+    EXPECT_NEAR(dist[0], bd, 1e-4f * std::max(1.f, bd));
+    EXPECT_LE(dist[0], dist[1]);
+    ann.knn(&qs[q * d], 1, 1.f, idx, dist);
+    approxHits += idx[0] == best;
+    EXPECT_LE(std::sqrt(dist[0]), 2.0f * std::sqrt(bd) + 1e-5f);  // (1 + eps) bound
+  }
+  EXPECT_EQ(exactHits, Q);
+  EXPECT_GE(approxHits, Q * 7 / 10);
+}
+
+TEST(SynthExemplar, NeighbourhoodsPcaAndCoherenceSets) {
+  Image2D img = blobExemplar(40, 36, 3);
+  ExemplarLevelOptions o;
+  o.coherenceK = 4;
+  o.coherenceSeparation = 4;
+  ExemplarLevel L = buildExemplarLevel(toFloat(img), o);
+  // Valid anchors: x in [4, 40-4], y in [4, 36-4].
+  EXPECT_EQ(static_cast<int>(L.anchorPixel.size()), (40 - 7) * (36 - 7));
+  EXPECT_EQ(L.anchorAt(3, 10), -1);
+  ASSERT_GE(L.anchorAt(4, 4), 0);
+  // The neighbourhood vector's first tap is pixel (x-4, y-4).
+  std::vector<float> nb(L.dimension());
+  int id = L.anchorAt(10, 12);
+  L.neighbourhood(id, nb.data());
+  EXPECT_EQ(nb[0], img.at(6, 8, 0));
+  EXPECT_EQ(nb[(7 * 8 + 7) * 3 + 2], img.at(13, 15, 2));
+  EXPECT_GE(L.pca.explained, 0.95 - 1e-9);
+  // k-coherence partners keep their distance from the anchor.
+  for (int a = 0; a < static_cast<int>(L.anchorPixel.size()); ++a)
+    for (int k = 0; k < 4; ++k) {
+      int q = L.coherence[a * 4 + k];
+      if (q == a) continue;
+      EXPECT_GE(std::max(std::abs(L.anchorX(q) - L.anchorX(a)), std::abs(L.anchorY(q) - L.anchorY(a))), 4);
+    }
+}
+
+TEST(SynthExemplar, SignedDistanceOfADisc) {
+  Image2D m(21, 21, 1, 0);
+  for (int y = 0; y < 21; ++y)
+    for (int x = 0; x < 21; ++x)
+      if ((x - 10) * (x - 10) + (y - 10) * (y - 10) <= 25) m.at(x, y, 0) = 255;
+  FloatImage sd = signedDistance(m);
+  EXPECT_LT(sd.at(10, 10, 0), -4.0f);  // inside, ~5 from the edge
+  EXPECT_GT(sd.at(0, 0, 0), 8.0f);     // outside, far
+  EXPECT_NEAR(sd.at(10, 10 - 5, 0), -0.5f, 0.01f);  // boundary pixel inside
+  EXPECT_NEAR(sd.at(10, 10 - 6, 0), 0.5f, 0.01f);   // first pixel outside
+}
+
+TEST(SynthOptions, ValidateNamesTheFlag) {
+  SynthOptions o;
+  o.size = 30;
+  try {
+    o.validate();
+    FAIL() << "size 30 accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--size"), std::string::npos) << e.what();
+  }
+  o = SynthOptions{};
+  o.iterations = {1, 2};
+  EXPECT_THROW(o.validate(), Error);
+  o = SynthOptions{};
+  o.r = 0;
+  try {
+    o.validate();
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--r"), std::string::npos);
+  }
+  o = SynthOptions{};
+  o.axes = {false, false, false};
+  EXPECT_THROW(o.validate(), Error);
+}
+
+TEST(SynthEngine, SameBytesAtOneAndTwoThreads) {
+  Exemplar ex;
+  ex.image = blobExemplar(48, 48, 3);
+  SynthOptions o = smallOptions(32, true);
+  setThreadCount(1);
+  SynthResult a = synthesize(ex, o);
+  setThreadCount(2);
+  SynthResult b = synthesize(ex, o);
+  setThreadCount(0);
+  ASSERT_EQ(a.channels, 3);
+  ASSERT_EQ(a.rgb.size(), b.rgb.size());
+  EXPECT_TRUE(a.rgb.data == b.rgb.data);
+  ASSERT_EQ(a.iterations.size(), b.iterations.size());
+  for (std::size_t i = 0; i < a.iterations.size(); ++i) EXPECT_EQ(a.iterations[i].energy, b.iterations[i].energy);
+  // A different seed gives a different solid.
+  o.seed = 2;
+  SynthResult c = synthesize(ex, o);
+  EXPECT_FALSE(a.rgb.data == c.rgb.data);
+}
+
+TEST(SynthEngine, EnergyFallsWithinEachLevel) {
+  Exemplar ex;
+  ex.image = blobExemplar(48, 48, 1);
+  SynthOptions o = smallOptions(32, true);
+  o.iterations = {4, 3};
+  SynthResult r = synthesize(ex, o);
+  ASSERT_EQ(r.iterations.size(), 4u + 3u + 1u);
+  for (std::size_t i = 1; i < r.iterations.size(); ++i)
+    if (r.iterations[i].level == r.iterations[i - 1].level && r.iterations[i].iteration > 0)
+      EXPECT_LE(r.iterations[i].energy, r.iterations[i - 1].energy * 1.02) << "iteration record " << i;
+  EXPECT_LT(r.iterations[3].energy, r.iterations[0].energy);
+}
+
+TEST(SynthEngine, HistogramMatchesTheExemplar) {
+  Exemplar ex;
+  ex.image = blobExemplar(48, 48, 3);
+  SynthOptions o = smallOptions(32, false);
+  o.levels = 1;
+  o.iterations = {4};
+  SynthResult r = synthesize(ex, o);
+  for (int c = 0; c < 3; ++c) {
+    auto s = channelStats(r, c, true);
+    auto e = imageStats(ex.image, c);
+    EXPECT_NEAR(s[0], e[0], 0.01 * e[0]) << "channel " << c;
+    EXPECT_NEAR(s[1], e[1], 0.02 * e[1]) << "channel " << c;
+  }
+  EXPECT_GT(r.coverage[2], 0.5);
+}
+
+namespace {
+// Mean distance from z-slice neighbourhoods at the given x centres (all y, some z) to
+// their nearest exemplar neighbourhood (exact search), sampling the solid with wrap-around.
+double sliceEnergy(const SynthResult& r, const ExemplarLevel& E, const std::vector<int>& xs) {
+  const int n = r.gray.grid.size[0], N = 8, h = 4;
+  double sum = 0;
+  int count = 0;
+  std::vector<float> q(N * N), y(E.pca.dims()), full(N * N);
+  for (int z = 0; z < n; z += 3)
+    for (int cy = h; cy <= n - h; cy += 2)
+      for (int cx : xs) {
+        for (int b = 0; b < N; ++b)
+          for (int t = 0; t < N; ++t) {
+            int x = ((cx + t - h) % n + n) % n, yy = ((cy + b - h) % n + n) % n;
+            q[b * N + t] = r.gray.at(x, yy, z);
+          }
+        E.pca.project(q.data(), y.data());
+        int idx;
+        float d2;
+        E.ann.knn(y.data(), 1, 0.f, &idx, &d2);
+        E.neighbourhood(idx, full.data());
+        double acc = 0;
+        for (int t = 0; t < N * N; ++t) acc += (q[t] - full[t]) * (q[t] - full[t]);
+        sum += std::sqrt(acc / (N * N));
+        ++count;
+      }
+  return sum / count;
+}
+}  // namespace
+
+TEST(SynthEngine, PeriodicSolidWrapsAround) {
+  Exemplar ex;
+  ex.image = blobExemplar(48, 48, 1);
+  SynthOptions o = smallOptions(32, true);
+  o.iterations = {3, 3};
+  SynthResult per = synthesize(ex, o);
+  o.periodic = false;
+  SynthResult bnd = synthesize(ex, o);
+  ExemplarLevelOptions lo;
+  lo.coherenceK = 0;
+  ExemplarLevel E = buildExemplarLevel(toFloat(ex.image), lo);
+  // Centres whose x-window straddles the x = 0 / x = 31 border vs interior ones.
+  const std::vector<int> wrap = {0, 1, 30, 31}, inner = {12, 14, 16, 18};
+  double pw = sliceEnergy(per, E, wrap), pi = sliceEnergy(per, E, inner);
+  double bw = sliceEnergy(bnd, E, wrap), bi = sliceEnergy(bnd, E, inner);
+  EXPECT_LT(pw, 1.25 * pi) << "periodic: wrap " << pw << " vs interior " << pi;
+  EXPECT_GT(bw / bi, pw / pi) << "the bounded solid does not wrap: " << bw << " / " << bi;
+}
+
+TEST(SynthEngine, PerDirectionExemplarsAndFreeAxis) {
+  Exemplar a, b;
+  a.image = blobExemplar(40, 40, 1, 3);
+  b.image = blobExemplar(40, 40, 1, 4);
+  SynthOptions o = smallOptions(32, true);
+  o.axes = {true, true, false};
+  SynthResult r = synthesize({&a, &b, nullptr}, o);
+  EXPECT_EQ(r.channels, 1);
+  EXPECT_EQ(r.pcaDims[2], 0);
+  EXPECT_GT(r.pcaDims[0], 0);
+  EXPECT_GT(r.coverage[0], 0.3);
+  EXPECT_GT(r.coverage[1], 0.3);
+  // Missing exemplar for a constrained axis.
+  o.axes = {true, true, true};
+  EXPECT_THROW(synthesize({&a, &b, nullptr}, o), Error);
+}
+
+TEST(SynthGuidance, MaskLimitsTheOutput) {
+  Exemplar ex;
+  ex.image = blobExemplar(40, 40, 1);
+  SynthOptions o = smallOptions(32, false);
+  Grid g;
+  g.size = {32, 32, 32};
+  Volume<std::uint8_t> mask(g, 0);
+  for (int z = 8; z < 24; ++z)
+    for (int y = 8; y < 24; ++y)
+      for (int x = 8; x < 24; ++x) mask.at(x, y, z) = 1;
+  Guidance gd;
+  gd.mask = &mask;
+  SynthResult r = synthesize(ex, o, gd);
+  std::size_t outsideNonZero = 0, insideZero = 0;
+  for (std::size_t v = 0; v < mask.size(); ++v) {
+    if (!mask.data[v] && r.gray.data[v] != 0) ++outsideNonZero;
+    if (mask.data[v] && r.gray.data[v] == 0) ++insideZero;
+  }
+  EXPECT_EQ(outsideNonZero, 0u);
+  EXPECT_LT(insideZero, mask.size() / 100);
+}
+
+TEST(SynthGuidance, IdentityFramesMatchTheAxisAlignedPath) {
+  Exemplar ex;
+  ex.image = blobExemplar(32, 32, 1);
+  SynthOptions o;
+  o.size = 16;
+  o.periodic = true;
+  o.levels = 1;
+  o.iterations = {2};
+  o.exemplarSize = 0;
+  o.solver = Solver::Average;
+  Grid g;
+  g.size = {16, 16, 16};
+  Volume<Mat3f> frames(g, Mat3f{1, 0, 0, 0, 1, 0, 0, 0, 1});
+  Guidance gd;
+  gd.frames = &frames;
+  SynthResult plain = synthesize(ex, o), framed = synthesize(ex, o, gd);
+  double diff = 0;
+  for (std::size_t v = 0; v < plain.gray.size(); ++v) diff += std::abs(plain.gray.data[v] - framed.gray.data[v]);
+  EXPECT_LT(diff / plain.gray.size(), 1.0);
+  // A 90-degree rotation about z swaps the roles of x and y: still a valid solid.
+  Volume<Mat3f> rot(g, Mat3f{0, 1, 0, -1, 0, 0, 0, 0, 1});
+  gd.frames = &rot;
+  SynthResult rotated = synthesize(ex, o, gd);
+  auto s = channelStats(rotated, 0, true);
+  auto e = imageStats(ex.image, 0);
+  EXPECT_NEAR(s[0], e[0], 0.02 * e[0]);
+}
+
+TEST(SynthGuidance, TransitionValuesRestrictCandidates) {
+  // Left half black (e_t = 0), right half textured and bright (e_t = 1); every voxel asks
+  // for e_t = 1, so the solid must come from the right half only.
+  Image2D img = blobExemplar(64, 32, 1);
+  FloatImage et(64, 32, 1);
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 64; ++x) {
+      if (x < 32) img.at(x, y, 0) = 0;
+      else img.at(x, y, 0) = std::max<std::uint8_t>(img.at(x, y, 0), 30);
+      et.at(x, y, 0) = x < 32 ? 0.f : 1.f;
+    }
+  Exemplar ex;
+  ex.image = img;
+  ex.transition = et;
+  SynthOptions o = smallOptions(16, true);
+  o.levels = 1;
+  o.iterations = {3};
+  o.histogramTransfer = false;
+  o.colourHistogramWeight = 0;
+  Grid g;
+  g.size = {16, 16, 16};
+  Volume<float> st(g, 1.f);
+  Guidance gd;
+  gd.transitionValue = &st;
+  gd.transitionThreshold = 0.5f;
+  SynthResult r = synthesize(ex, o, gd);
+  std::size_t dark = 0;
+  for (auto v : r.gray.data) dark += v < 15;
+  EXPECT_LT(dark, r.gray.size() / 50) << "voxels drawn from the forbidden half";
+}
+
+TEST(SynthEngine, RealExemplarGravelHistogram) {
+  const std::string path = ANATEX_SOURCE_DIR "/../shared/data/exemplars/gravel.png";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "exemplar not found: " << path;
+  Exemplar ex;
+  ex.image = readImage2D(path);
+  SynthOptions o;
+  o.size = 32;
+  o.levels = 2;
+  o.iterations = {3, 2};
+  o.periodic = true;
+  SynthResult r = synthesize(ex, o);
+  Image2D prep = preparedExemplar(ex.image, o.exemplarSize);
+  EXPECT_EQ(prep.width, 128);
+  auto s = channelStats(r, 0, true);
+  auto e = imageStats(prep, 0);
+  EXPECT_NEAR(s[0], e[0], 0.01 * e[0]);
+  EXPECT_NEAR(s[1], e[1], 0.02 * e[1]);
+}
