@@ -591,9 +591,10 @@ class Engine {
       parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) {
         if (!S_.active.empty() && !S_.active[v]) return;
         float& x = S_.val[v * S_.C + ch];
-        double pos = fb(x);
-        int b = static_cast<int>(pos);
-        double rank = (cum[b] + (pos - b) * hist[b]) / total;  // in [0, 1]
+        // Voxels within one (1/16 grey level) bin are ordered at random (keyed on the
+        // voxel), so that a spike of equal values is spread over the exemplar's quantiles.
+        int b = static_cast<int>(fb(x));
+        double rank = (cum[b] + uniform01(o_.seed, 0x7a11ULL, level_, ch, v) * hist[b]) / total;  // in [0, 1]
         double t = std::clamp(rank * T - 0.5, 0.0, T - 1);
         std::size_t i0 = static_cast<std::size_t>(t);
         std::size_t i1 = std::min<std::size_t>(i0 + 1, target.size() - 1);
@@ -767,9 +768,9 @@ class Engine {
           const double off[3] = {-double(dx), -double(dy), -double(dz)};  // v - c
           double lp = 0, lq = 0, ln = 0;
           for (int d = 0; d < 3; ++d) {
-            lp += M[p * 3 + d] * -off[d];
-            lq += M[q * 3 + d] * -off[d];
-            ln += M[a * 3 + d] * -off[d];
+            lp += M[p * 3 + d] * off[d];
+            lq += M[q * 3 + d] * off[d];
+            ln += M[a * 3 + d] * off[d];
           }
           if (std::abs(ln) >= 0.5) continue;
           double fx = lp + h, fy = lq + h;

@@ -6,7 +6,10 @@
 #include <map>
 #include <numeric>
 
+#include <cstring>
+
 #include "anatex/coords/scan_convert.h"
+#include "anatex/core/parallel.h"
 #include "anatex/medial/interpolate.h"
 #include "anatex/phantom/phantoms.h"
 #include "test_util.h"
@@ -145,4 +148,58 @@ TEST(ImpliedBoundary, MeshIsClosedAndCarriesUV) {
   for (const auto& f : mesh.faces)
     vol += mesh.vertices[f[0]].dot(mesh.vertices[f[1]].cross(mesh.vertices[f[2]])) / 6.0;
   EXPECT_NEAR(vol, 4.0 / 3.0 * M_PI * 30 * 20 * 10, 0.02 * 4.0 / 3.0 * M_PI * 30 * 20 * 10);
+}
+
+TEST(ScanConvert, NewtonPolishKeepsOrImprovesTheTauError) {
+  PhantomOptions o;
+  o.axes = {40, 25, 15};
+  o.spacing = 1.5;
+  Phantom P = makePhantom(o);
+  const EllipsoidAxes ax{40, 25, 15};
+  ScanOptions coarse;
+  coarse.tipSpacing = 6.0;  // a coarse lattice leaves room for the polish to help
+  coarse.slabThickness = 3.0;
+  ScanOptions polished = coarse;
+  polished.newtonPolish = true;
+  ScanResult a = scanConvert(P.model, P.label.grid, coarse, &P.label);
+  ScanResult b = scanConvert(P.model, P.label.grid, polished, &P.label);
+  EXPECT_GT(b.newtonPolished, b.covered / 2) << "most sheet voxels converge";
+  auto meanErr = [&](const ScanResult& r) {
+    const Grid& g = P.label.grid;
+    double sum = 0;
+    std::size_t n = 0;
+    for (std::size_t q = 0; q < g.voxelCount(); ++q) {
+      if (!P.label[q]) continue;
+      auto [i, j, k] = g.unlinear(q);
+      sum += std::abs(r.field.x2u[q][2] - ellipsoidInverse(ax, g.indexToWorld(i, j, k)).tau);
+      ++n;
+    }
+    return sum / n;
+  };
+  double ea = meanErr(a), eb = meanErr(b);
+  std::printf("mean |tau error|: scan %.5f, scan + Newton %.5f\n", ea, eb);
+  EXPECT_LE(eb, ea * 1.01);
+}
+
+TEST(ScanConvert, ThreadCountDoesNotChangeTheBytes) {
+  PhantomOptions o;
+  o.shape = "mandible";
+  o.spacing = 1.5;
+  MRep m = phantomModel(o);
+  TriMesh b = impliedBoundary(m, 2, 4);
+  Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
+  for (const auto& v : b.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  Grid g = Grid::covering(lo, hi, 1.5);
+  setThreadCount(1);
+  ScanResult one = scanConvert(m, g);
+  setThreadCount(2);
+  ScanResult two = scanConvert(m, g);
+  setThreadCount(0);
+  ASSERT_EQ(one.field.x2u.data.size(), two.field.x2u.data.size());
+  EXPECT_EQ(0, std::memcmp(one.field.x2u.data.data(), two.field.x2u.data.data(),
+                           one.field.x2u.data.size() * sizeof(Vec3f)));
+  EXPECT_EQ(one.field.part.data, two.field.part.data);
 }

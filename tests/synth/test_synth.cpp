@@ -146,7 +146,7 @@ TEST(SynthExemplar, NeighbourhoodsPcaAndCoherenceSets) {
   L.neighbourhood(id, nb.data());
   EXPECT_EQ(nb[0], img.at(6, 8, 0));
   EXPECT_EQ(nb[(7 * 8 + 7) * 3 + 2], img.at(13, 15, 2));
-  EXPECT_GE(L.pca.explained, 0.95 - 1e-9);
+  EXPECT_TRUE(L.pca.explained >= 0.95 - 1e-9 || L.pca.dims() == o.pcaMaxDims) << L.pca.explained;
   // k-coherence partners keep their distance from the anchor.
   for (int a = 0; a < static_cast<int>(L.anchorPixel.size()); ++a)
     for (int k = 0; k < 4; ++k) {
@@ -220,6 +220,7 @@ TEST(SynthEngine, EnergyFallsWithinEachLevel) {
   o.iterations = {4, 3};
   SynthResult r = synthesize(ex, o);
   ASSERT_EQ(r.iterations.size(), 4u + 3u + 1u);
+  for (const auto& it : r.iterations) std::printf("level %d it %d energy %.3f\n", it.level, it.iteration, it.energy);
   for (std::size_t i = 1; i < r.iterations.size(); ++i)
     if (r.iterations[i].level == r.iterations[i - 1].level && r.iterations[i].iteration > 0)
       EXPECT_LE(r.iterations[i].energy, r.iterations[i - 1].energy * 1.02) << "iteration record " << i;

@@ -1,0 +1,651 @@
+#include "anatex/render/raycast.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+#include "anatex/core/error.h"
+#include "anatex/core/parallel.h"
+#include "anatex/core/system.h"
+#include "anatex/render/sampling.h"
+
+namespace anatex {
+
+// ------------------------------------------------------------------ options
+
+TransferFunction TransferFunction::ctDefault() {
+  TransferFunction tf;
+  tf.points = {
+      {-1024, 0.00, 0.00, 0.00, 0.000},  // air
+      {-300, 0.00, 0.00, 0.00, 0.000},   // lung, air: transparent
+      {-100, 0.78, 0.52, 0.42, 0.002},   // fat
+      {40, 0.85, 0.60, 0.50, 0.004},     // soft tissue: faint flesh tone
+      {200, 0.86, 0.64, 0.54, 0.004},
+      {250, 0.90, 0.84, 0.72, 0.030},    // bone starts
+      {1000, 1.00, 0.97, 0.90, 0.300},   // dense bone: ivory, bright
+      {3071, 1.00, 0.97, 0.90, 0.300},
+  };
+  return tf;
+}
+
+void TransferFunction::validate(const std::string& field) const {
+  if (points.empty()) fail("{}.points: needs at least one point", field);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const TransferPoint& p = points[i];
+    if (!std::isfinite(p.hu)) fail("{}.points[{}].hu: must be finite", field, i);
+    if (i > 0 && !(p.hu > points[i - 1].hu))
+      fail("{}.points[{}].hu: must be greater than the previous point's ({} <= {})", field, i, p.hu, points[i - 1].hu);
+    for (double c : {p.r, p.g, p.b})
+      if (!(c >= 0 && c <= 1)) fail("{}.points[{}]: colour channels must be in [0, 1]", field, i);
+    if (!(p.opacity >= 0 && p.opacity <= 1))
+      fail("{}.points[{}].opacity: must be in [0, 1] per mm (got {})", field, i, p.opacity);
+  }
+}
+
+void CutawayOptions::validate() const {
+  if (width < 1 || width > 8192) fail("render.width: must be in 1..8192 (got {})", width);
+  if (height < 1 || height > 8192) fail("render.height: must be in 1..8192 (got {})", height);
+  if (!std::isfinite(camera.azimuth)) fail("render.camera.azimuth: must be finite (degrees)");
+  if (!(camera.elevation >= -90 && camera.elevation <= 90))
+    fail("render.camera.elevation: must be in [-90, 90] degrees (got {})", camera.elevation);
+  if (!std::isfinite(camera.zoom) || camera.zoom <= 0) fail("render.camera.zoom: must be > 0 (got {})", camera.zoom);
+  if (!(camera.fieldOfViewDeg == 0 || (camera.fieldOfViewDeg > 0 && camera.fieldOfViewDeg < 170)))
+    fail("render.camera.fieldOfViewDeg: must be 0 (orthographic) or in (0, 170) (got {})", camera.fieldOfViewDeg);
+  if (!camera.autoTarget && !(std::isfinite(camera.target[0]) && std::isfinite(camera.target[1]) &&
+                              std::isfinite(camera.target[2])))
+    fail("render.camera.target: must be finite");
+  if (clipPlanes.size() > 6) fail("render.clipPlanes: at most 6 planes (got {})", clipPlanes.size());
+  for (std::size_t i = 0; i < clipPlanes.size(); ++i) clipPlanes[i].validate(fmt::format("render.clipPlanes[{}]", i));
+  transfer.validate("render.transferFunction");
+  if (!(stepSize >= 0) || !std::isfinite(stepSize)) fail("render.stepSize: must be >= 0 mm (got {})", stepSize);
+  if (!(ambient >= 0 && ambient <= 1)) fail("render.ambient: must be in [0, 1] (got {})", ambient);
+  if (!(diffuse >= 0 && diffuse <= 1)) fail("render.diffuse: must be in [0, 1] (got {})", diffuse);
+}
+
+// ------------------------------------------------------------------ camera
+
+namespace {
+
+struct Box {
+  Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+  Vec3 hi = Vec3::Constant(-std::numeric_limits<double>::infinity());
+  void add(const Vec3& p) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  bool empty() const { return !(lo[0] <= hi[0]); }
+};
+
+// World box of a grid's domain (voxel boxes), or of the index box [a, b] (inclusive voxels).
+Box worldBox(const Grid& g, const Vec3& a, const Vec3& b) {
+  Box box;
+  for (int c = 0; c < 8; ++c) {
+    Vec3 ijk((c & 1) ? b[0] + 0.5 : a[0] - 0.5, (c & 2) ? b[1] + 0.5 : a[1] - 0.5, (c & 4) ? b[2] + 0.5 : a[2] - 0.5);
+    box.add(g.indexToWorld(ijk));
+  }
+  return box;
+}
+Box gridBox(const Grid& g) {
+  return worldBox(g, Vec3::Zero(), Vec3(g.size[0] - 1, g.size[1] - 1, g.size[2] - 1));
+}
+
+Box sceneBox(const RenderScene& scene) {
+  Box b;
+  if (scene.ct) {
+    Box c = gridBox(scene.ct->grid);
+    b.add(c.lo);
+    b.add(c.hi);
+  }
+  for (const auto& s : scene.structures) {
+    Box c = gridBox(s.mask->grid);
+    b.add(c.lo);
+    b.add(c.hi);
+  }
+  return b;
+}
+
+double deg(double d) { return d * M_PI / 180.0; }
+
+// Ray / box slab intersection; false when missed.
+bool rayBox(const Box& b, const Vec3& o, const Vec3& d, double& t0, double& t1) {
+  t0 = -std::numeric_limits<double>::infinity();
+  t1 = std::numeric_limits<double>::infinity();
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(d[a]) < 1e-15) {
+      if (o[a] < b.lo[a] || o[a] > b.hi[a]) return false;
+      continue;
+    }
+    double ta = (b.lo[a] - o[a]) / d[a], tb = (b.hi[a] - o[a]) / d[a];
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+  }
+  return t0 <= t1;
+}
+
+}  // namespace
+
+CameraFrame cameraFrame(const RenderScene& scene, const CutawayOptions& o) {
+  CameraFrame f;
+  Box box = sceneBox(scene);
+  Vec3 centre = 0.5 * (box.lo + box.hi);
+  double radius = 0.5 * (box.hi - box.lo).norm();
+  f.target = o.camera.autoTarget ? centre : o.camera.target;
+  double az = deg(o.camera.azimuth), el = deg(o.camera.elevation);
+  Vec3 c(std::sin(az) * std::cos(el), -std::cos(az) * std::cos(el), std::sin(el));
+  f.forward = -c;
+  f.up = Vec3(-std::sin(az) * std::sin(el), std::cos(az) * std::sin(el), std::cos(el)).normalized();
+  f.right = f.forward.cross(f.up).normalized();
+  f.viewWidth = 2 * radius / o.camera.zoom;
+  f.perspective = o.camera.fieldOfViewDeg > 0;
+  if (f.perspective) {
+    double half = 0.5 * deg(o.camera.fieldOfViewDeg);
+    f.eyeDistance = radius / std::sin(half) + (f.target - centre).norm();
+    f.tanHalfFov = std::tan(half) / o.camera.zoom;
+  } else {
+    f.eyeDistance = 2 * radius + (f.target - centre).norm() + 1;
+  }
+  return f;
+}
+
+void cameraRay(const CameraFrame& f, int width, int height, double x, double y, Vec3& origin, Vec3& direction) {
+  double ox = x - 0.5 * (width - 1), oy = 0.5 * (height - 1) - y;  // pixels from the centre, y up
+  if (f.perspective) {
+    double s = f.tanHalfFov / (0.5 * width);
+    origin = f.target - f.forward * f.eyeDistance;
+    direction = (f.forward + f.right * (ox * s) + f.up * (oy * s)).normalized();
+  } else {
+    double pix = f.viewWidth / width;
+    origin = f.target - f.forward * f.eyeDistance + f.right * (ox * pix) + f.up * (oy * pix);
+    direction = f.forward;
+  }
+}
+
+// ------------------------------------------------------------------ preparation
+
+namespace {
+
+constexpr int kLutMin = -1024, kLutSize = 4096;
+constexpr double kIso = 127.5;  // smoothed-mask surface level (0..255 scale)
+
+struct Lut {
+  std::array<float, kLutSize> r, g, b, a;  // premultiplied colour of one step, opacity of one step
+  std::array<int, kLutSize + 1> visiblePrefix;  // count of entries with a > 0 below index
+  int index(double hu) const {
+    return std::clamp(static_cast<int>(std::lround(hu)) - kLutMin, 0, kLutSize - 1);
+  }
+  bool anyVisible(int huLo, int huHi) const {
+    int a0 = index(huLo), a1 = index(huHi);
+    return visiblePrefix[a1 + 1] - visiblePrefix[a0] > 0;
+  }
+};
+
+Lut makeLut(const TransferFunction& tf, double step) {
+  Lut L;
+  const auto& P = tf.points;
+  for (int n = 0; n < kLutSize; ++n) {
+    double hu = kLutMin + n;
+    TransferPoint q;
+    if (hu <= P.front().hu) {
+      q = P.front();
+    } else if (hu >= P.back().hu) {
+      q = P.back();
+    } else {
+      std::size_t i = 1;
+      while (P[i].hu < hu) ++i;
+      double f = (hu - P[i - 1].hu) / (P[i].hu - P[i - 1].hu);
+      auto mix = [&](double a, double b) { return a + f * (b - a); };
+      q.r = mix(P[i - 1].r, P[i].r);
+      q.g = mix(P[i - 1].g, P[i].g);
+      q.b = mix(P[i - 1].b, P[i].b);
+      q.opacity = mix(P[i - 1].opacity, P[i].opacity);
+    }
+    double a = q.opacity >= 1 ? 1.0 : 1.0 - std::pow(1.0 - q.opacity, step);
+    L.a[n] = static_cast<float>(a);
+    L.r[n] = static_cast<float>(a * q.r * 255.0);
+    L.g[n] = static_cast<float>(a * q.g * 255.0);
+    L.b[n] = static_cast<float>(a * q.b * 255.0);
+  }
+  L.visiblePrefix[0] = 0;
+  for (int n = 0; n < kLutSize; ++n) L.visiblePrefix[n + 1] = L.visiblePrefix[n] + (L.a[n] > 0 ? 1 : 0);
+  return L;
+}
+
+// The binomial [1 4 6 4 1]/16 filter along each axis of 255 * (mask != 0), zero outside.
+MaskVolume smoothMask(const MaskVolume& m) {
+  const Grid& g = m.grid;
+  const int nx = g.size[0], ny = g.size[1], nz = g.size[2];
+  std::vector<float> a(m.size()), b(m.size());
+  for (std::size_t q = 0; q < m.size(); ++q) a[q] = m[q] ? 255.f : 0.f;
+  const float w[5] = {1 / 16.f, 4 / 16.f, 6 / 16.f, 4 / 16.f, 1 / 16.f};
+  const int dims[3] = {nx, ny, nz};
+  const std::size_t strides[3] = {1, static_cast<std::size_t>(nx), static_cast<std::size_t>(nx) * ny};
+  for (int axis = 0; axis < 3; ++axis) {
+    const int n = dims[axis];
+    const std::size_t st = strides[axis];
+    parallelFor(static_cast<std::int64_t>(nz) * ny, [&](std::int64_t line) {
+      int k = static_cast<int>(line / ny), j = static_cast<int>(line % ny);
+      for (int i = 0; i < nx; ++i) {
+        int idx[3] = {i, j, k};
+        int c = idx[axis];
+        std::size_t base = g.linear(i, j, k) - static_cast<std::size_t>(c) * st;
+        float s = 0;
+        for (int d = -2; d <= 2; ++d) {
+          int cc = c + d;
+          if (cc >= 0 && cc < n) s += w[d + 2] * a[base + static_cast<std::size_t>(cc) * st];
+        }
+        b[g.linear(i, j, k)] = s;
+      }
+    });
+    std::swap(a, b);
+  }
+  MaskVolume out(g);
+  for (std::size_t q = 0; q < m.size(); ++q) out[q] = static_cast<std::uint8_t>(std::lround(std::clamp(a[q], 0.f, 255.f)));
+  return out;
+}
+
+// World axis-aligned occupancy cells over the scene box.
+struct Occupancy {
+  Vec3 origin;
+  double cell = 8;
+  Index3 n{1, 1, 1};
+  std::vector<std::uint8_t> ctVisible;      // per cell
+  std::vector<std::uint32_t> structureBits; // per cell: bit s = structure s may be there (s < 32; later ones: bit 31)
+  std::size_t linear(int i, int j, int k) const { return (static_cast<std::size_t>(k) * n[1] + j) * n[0] + i; }
+  bool cellOf(const Vec3& p, int c[3]) const {
+    for (int a = 0; a < 3; ++a) {
+      c[a] = static_cast<int>(std::floor((p[a] - origin[a]) / cell));
+      if (c[a] < 0 || c[a] >= n[a]) return false;
+    }
+    return true;
+  }
+  // Calls f(linear cell) for every cell that the world box b overlaps.
+  template <class F>
+  void forCells(const Box& b, F&& f) const {
+    int lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::max(0, static_cast<int>(std::floor((b.lo[a] - origin[a]) / cell)));
+      hi[a] = std::min(n[a] - 1, static_cast<int>(std::floor((b.hi[a] - origin[a]) / cell)));
+    }
+    for (int k = lo[2]; k <= hi[2]; ++k)
+      for (int j = lo[1]; j <= hi[1]; ++j)
+        for (int i = lo[0]; i <= hi[0]; ++i) f(linear(i, j, k));
+  }
+};
+
+// Blocks of B^3 voxels of a volume, each with the world box of its voxels grown by one
+// voxel (the trilinear footprint), visited in a fixed order; `summary(lo, hi)` reduces a
+// block (index bounds grown by one, clamped) in parallel, `merge(box, value)` runs serially.
+template <class Summary, class Merge>
+void forBlocks(const Grid& g, int B, Summary&& summary, Merge&& merge) {
+  int nb[3];
+  for (int a = 0; a < 3; ++a) nb[a] = (g.size[a] + B - 1) / B;
+  std::int64_t total = static_cast<std::int64_t>(nb[0]) * nb[1] * nb[2];
+  using V = decltype(summary(Index3{}, Index3{}));
+  std::vector<V> values(static_cast<std::size_t>(total));
+  auto bounds = [&](std::int64_t q, Index3& lo, Index3& hi) {
+    int b[3] = {static_cast<int>(q % nb[0]), static_cast<int>((q / nb[0]) % nb[1]), static_cast<int>(q / nb[0] / nb[1])};
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::max(0, b[a] * B - 1);
+      hi[a] = std::min(g.size[a] - 1, (b[a] + 1) * B);
+    }
+  };
+  parallelForDynamic(total, 4, [&](std::int64_t q) {
+    Index3 lo, hi;
+    bounds(q, lo, hi);
+    values[static_cast<std::size_t>(q)] = summary(lo, hi);
+  });
+  for (std::int64_t q = 0; q < total; ++q) {
+    Index3 lo, hi;
+    bounds(q, lo, hi);
+    Box box = worldBox(g, Vec3(lo[0], lo[1], lo[2]), Vec3(hi[0], hi[1], hi[2]));
+    merge(box, values[static_cast<std::size_t>(q)]);
+  }
+}
+
+struct Prepared {
+  Box box;
+  double step = 1;
+  Lut lut;
+  std::vector<MaskVolume> smooth;  // per structure
+  std::vector<render::GridMap> maps;
+  render::GridMap ctMap;
+  Occupancy occ;
+};
+
+Prepared prepare(const RenderScene& scene, const CutawayOptions& o) {
+  Prepared P;
+  P.box = sceneBox(scene);
+  double minSpacing = std::numeric_limits<double>::infinity();
+  if (scene.ct) minSpacing = scene.ct->grid.spacing.minCoeff();
+  else
+    for (const auto& s : scene.structures) minSpacing = std::min(minSpacing, s.mask->grid.spacing.minCoeff());
+  P.step = o.stepSize > 0 ? o.stepSize : 0.5 * minSpacing;
+  P.lut = makeLut(o.transfer, P.step);
+  if (scene.ct) P.ctMap = render::GridMap(scene.ct->grid);
+  for (const auto& s : scene.structures) {
+    P.smooth.push_back(smoothMask(*s.mask));
+    P.maps.emplace_back(s.mask->grid);
+  }
+  // Occupancy cells: 8 reference voxels wide, at most 128 per axis.
+  Occupancy& occ = P.occ;
+  Vec3 ext = P.box.hi - P.box.lo;
+  occ.cell = std::max(8 * minSpacing, ext.maxCoeff() / 128.0);
+  occ.origin = P.box.lo;
+  for (int a = 0; a < 3; ++a) occ.n[a] = std::max(1, static_cast<int>(std::ceil(ext[a] / occ.cell)));
+  std::size_t cells = static_cast<std::size_t>(occ.n[0]) * occ.n[1] * occ.n[2];
+  occ.ctVisible.assign(cells, 0);
+  occ.structureBits.assign(cells, 0);
+  if (scene.ct) {
+    const Volume<std::int16_t>& ct = *scene.ct;
+    std::vector<std::int16_t> cmin(cells, std::numeric_limits<std::int16_t>::max()),
+        cmax(cells, std::numeric_limits<std::int16_t>::min());
+    forBlocks(
+        ct.grid, 8,
+        [&](Index3 lo, Index3 hi) {
+          std::int16_t mn = std::numeric_limits<std::int16_t>::max(), mx = std::numeric_limits<std::int16_t>::min();
+          for (int k = lo[2]; k <= hi[2]; ++k)
+            for (int j = lo[1]; j <= hi[1]; ++j) {
+              const std::int16_t* row = &ct.data[ct.grid.linear(0, j, k)];
+              for (int i = lo[0]; i <= hi[0]; ++i) {
+                mn = std::min(mn, row[i]);
+                mx = std::max(mx, row[i]);
+              }
+            }
+          return std::array<std::int16_t, 2>{mn, mx};
+        },
+        [&](const Box& b, std::array<std::int16_t, 2> v) {
+          occ.forCells(b, [&](std::size_t c) {
+            cmin[c] = std::min(cmin[c], v[0]);
+            cmax[c] = std::max(cmax[c], v[1]);
+          });
+        });
+    for (std::size_t c = 0; c < cells; ++c)
+      occ.ctVisible[c] = cmin[c] <= cmax[c] && P.lut.anyVisible(cmin[c], cmax[c]);
+  }
+  for (std::size_t s = 0; s < scene.structures.size(); ++s) {
+    const MaskVolume& sm = P.smooth[s];
+    std::uint32_t bit = 1u << std::min<std::size_t>(s, 31);
+    forBlocks(
+        sm.grid, 8,
+        [&](Index3 lo, Index3 hi) {
+          for (int k = lo[2]; k <= hi[2]; ++k)
+            for (int j = lo[1]; j <= hi[1]; ++j) {
+              const std::uint8_t* row = &sm.data[sm.grid.linear(0, j, k)];
+              for (int i = lo[0]; i <= hi[0]; ++i)
+                if (row[i]) return std::uint8_t{1};
+            }
+          return std::uint8_t{0};
+        },
+        [&](const Box& b, std::uint8_t any) {
+          if (any) occ.forCells(b, [&](std::size_t c) { occ.structureBits[c] |= bit; });
+        });
+  }
+  return P;
+}
+
+// ------------------------------------------------------------------ one ray
+
+struct Segment {
+  double t0, t1;
+  int entryPlane;  // clip plane through which the segment starts, -1 if none
+};
+
+// The kept parts of [t0, t1] of the ray o + t d (at most two segments).
+int keptSegments(const std::vector<Plane>& planes, const std::vector<Vec3>& normals, bool wedge, const Vec3& o,
+                 const Vec3& d, double t0, double t1, Segment out[2]) {
+  if (planes.empty()) {
+    out[0] = {t0, t1, -1};
+    return 1;
+  }
+  const double inf = std::numeric_limits<double>::infinity();
+  if (!wedge) {
+    // kept = all s_i(t) <= 0, s_i(t) = (o - p_i).n_i + t d.n_i
+    double lo = t0, hi = t1;
+    int entry = -1;
+    for (std::size_t i = 0; i < planes.size(); ++i) {
+      double s0 = (o - planes[i].point).dot(normals[i]), dn = d.dot(normals[i]);
+      if (std::abs(dn) < 1e-12) {
+        if (s0 > 0) return 0;
+        continue;
+      }
+      double t = -s0 / dn;
+      if (dn > 0) {
+        hi = std::min(hi, t);
+      } else if (t > lo) {
+        lo = t;
+        entry = static_cast<int>(i);
+      }
+    }
+    if (lo >= hi) return 0;
+    out[0] = {lo, hi, entry};
+    return 1;
+  }
+  // wedge: removed R = all s_i(t) > 0, an interval (a, b) along the ray
+  double a = -inf, b = inf;
+  int exitPlane = -1;
+  for (std::size_t i = 0; i < planes.size(); ++i) {
+    double s0 = (o - planes[i].point).dot(normals[i]), dn = d.dot(normals[i]);
+    if (std::abs(dn) < 1e-12) {
+      if (s0 <= 0) {
+        a = inf;  // R empty along this ray
+        b = -inf;
+      }
+      continue;
+    }
+    double t = -s0 / dn;
+    if (dn > 0) {
+      a = std::max(a, t);
+    } else if (t < b) {
+      b = t;
+      exitPlane = static_cast<int>(i);
+    }
+  }
+  if (!(a < b) || b <= t0 || a >= t1) {
+    out[0] = {t0, t1, -1};
+    return 1;
+  }
+  int n = 0;
+  if (a > t0) out[n++] = {t0, a, -1};
+  if (b < t1) out[n++] = {b, t1, exitPlane};
+  return n;
+}
+
+struct RayResult {
+  double rgb[3];
+  std::size_t samples = 0, skipped = 0;
+};
+
+class Tracer {
+ public:
+  Tracer(const RenderScene& s, const CutawayOptions& o, const Prepared& p) : scene_(s), opt_(o), P_(p) {
+    for (const Plane& pl : o.clipPlanes) normals_.push_back(pl.unitNormal());
+  }
+
+  RayResult trace(const Vec3& o, const Vec3& d) const {
+    RayResult R;
+    double acc[3] = {0, 0, 0}, alpha = 0;
+    double t0, t1;
+    bool done = false;
+    if (rayBox(P_.box, o, d, t0, t1)) {
+      Segment seg[2];
+      int ns = keptSegments(opt_.clipPlanes, normals_, opt_.wedge, o, d, t0, t1, seg);
+      for (int q = 0; q < ns && !done; ++q) done = march(o, d, seg[q], acc, alpha, R);
+    }
+    double T = 1 - alpha;
+    for (int c = 0; c < 3; ++c) R.rgb[c] = acc[c] + T * opt_.background[c];
+    return R;
+  }
+
+ private:
+  // Marches one kept segment; returns true when the ray has finished (opaque).
+  bool march(const Vec3& o, const Vec3& d, const Segment& seg, double acc[3], double& alpha, RayResult& R) const {
+    const double step = P_.step;
+    const std::size_t ns = scene_.structures.size();
+    const Occupancy& occ = P_.occ;
+    double prevT = seg.t0;
+    bool first = true;
+    const std::int64_t kmax = static_cast<std::int64_t>(std::floor((seg.t1 - seg.t0) / step));
+    for (std::int64_t k = 0; k <= kmax;) {
+      double t = seg.t0 + static_cast<double>(k) * step;
+      Vec3 p = o + t * d;
+      int c[3];
+      if (!occ.cellOf(p, c)) {
+        // only at the box's faces (rounding): treat as empty
+        prevT = t;
+        ++k;
+        first = false;
+        continue;
+      }
+      std::size_t cl = occ.linear(c[0], c[1], c[2]);
+      std::uint32_t bits = occ.structureBits[cl];
+      if (!bits && !occ.ctVisible[cl]) {
+        // jump to the first lattice sample beyond this cell
+        double tExit = seg.t1;
+        for (int a = 0; a < 3; ++a) {
+          if (std::abs(d[a]) < 1e-15) continue;
+          double bound = occ.origin[a] + (d[a] > 0 ? c[a] + 1 : c[a]) * occ.cell;
+          tExit = std::min(tExit, (bound - o[a]) / d[a]);
+        }
+        std::int64_t kn = static_cast<std::int64_t>(std::floor((tExit - seg.t0) / step)) + 1;
+        ++R.skipped;
+        prevT = t;
+        k = std::max(k + 1, kn);
+        first = false;
+        continue;
+      }
+      ++R.samples;
+      if (bits) {
+        for (std::size_t s = 0; s < ns; ++s) {
+          if (!(bits & (1u << std::min<std::size_t>(s, 31)))) continue;
+          if (first && seg.entryPlane >= 0) {
+            // cut face: the segment starts on a clip plane
+            Vec3 ip = P_.maps[s].point(p);
+            if (render::nearestMask(*scene_.structures[s].mask, ip)) {
+              shadeHit(s, p, normals_[seg.entryPlane], d, ip, acc, alpha);
+              return true;
+            }
+          }
+          Vec3 ip = P_.maps[s].point(p);
+          if (render::trilinearZero(P_.smooth[s], ip) >= kIso) {
+            Vec3 hit = p;
+            if (!first) hit = refine(s, o, d, prevT, t);
+            Vec3 n = surfaceNormal(s, hit, d);
+            // texture a little inside the surface, where the mask's voxels are
+            double inward = 0.7 * scene_.structures[s].mask->grid.spacing.minCoeff();
+            Vec3 tp = P_.maps[s].point(hit - inward * n);
+            shadeHit(s, hit, n, d, tp, acc, alpha);
+            return true;
+          }
+        }
+      }
+      if (scene_.ct && occ.ctVisible[cl]) {
+        Vec3 ip = P_.ctMap.point(p);
+        if (render::inDomain(scene_.ct->grid, ip)) {
+          int li = P_.lut.index(render::trilinear(*scene_.ct, ip));
+          double a = P_.lut.a[li];
+          if (a > 0) {
+            double T = 1 - alpha;
+            acc[0] += T * P_.lut.r[li];
+            acc[1] += T * P_.lut.g[li];
+            acc[2] += T * P_.lut.b[li];
+            alpha += T * a;
+            if (alpha >= 0.995) return true;
+          }
+        }
+      }
+      prevT = t;
+      first = false;
+      ++k;
+    }
+    return false;
+  }
+
+  Vec3 refine(std::size_t s, const Vec3& o, const Vec3& d, double ta, double tb) const {
+    for (int it = 0; it < 8; ++it) {
+      double tm = 0.5 * (ta + tb);
+      if (render::trilinearZero(P_.smooth[s], P_.maps[s].point(o + tm * d)) >= kIso) tb = tm;
+      else ta = tm;
+    }
+    return o + tb * d;
+  }
+
+  Vec3 surfaceNormal(std::size_t s, const Vec3& x, const Vec3& d) const {
+    const MaskVolume& sm = P_.smooth[s];
+    Vec3 ip = P_.maps[s].point(x);
+    Vec3 gi;
+    for (int a = 0; a < 3; ++a) {
+      Vec3 e = Vec3::Zero();
+      e[a] = 1;
+      gi[a] = 0.5 * (render::trilinearZero(sm, ip + e) - render::trilinearZero(sm, ip - e));
+    }
+    // index-space gradient -> world: grad_w = M^-T grad_i
+    Vec3 gw = P_.maps[s].toIndexM.transpose() * gi;
+    if (gw.norm() < 1e-9) return -d;
+    return -gw.normalized();
+  }
+
+  void shadeHit(std::size_t s, const Vec3& x, const Vec3& n, const Vec3& d, const Vec3& texIndex, double acc[3],
+                double& alpha) const {
+    double tex[3];
+    render::maskedTexture(*scene_.structures[s].texture, *scene_.structures[s].mask, texIndex, tex);
+    double shade = opt_.ambient + opt_.diffuse * std::max(0.0, n.dot(-d));
+    double T = 1 - alpha;
+    for (int c = 0; c < 3; ++c) acc[c] += T * std::min(255.0, tex[c] * shade);
+    alpha = 1;
+  }
+
+  const RenderScene& scene_;
+  const CutawayOptions& opt_;
+  const Prepared& P_;
+  std::vector<Vec3> normals_;
+};
+
+}  // namespace
+
+Image2D renderCutaway(const RenderScene& scene, const CutawayOptions& o, const Progress& progress,
+                      CutawayStats* stats) {
+  o.validate();
+  scene.validate();
+  Stopwatch sw;
+  Prepared P = prepare(scene, o);
+  double prepSeconds = sw.seconds();
+  CameraFrame f = cameraFrame(scene, o);
+  Tracer tracer(scene, o, P);
+  Image2D img(o.width, o.height, 3);
+  std::vector<std::size_t> rowSamples(o.height, 0), rowSkipped(o.height, 0);
+  const int block = 32;  // rows per progress report
+  for (int y0 = 0; y0 < o.height; y0 += block) {
+    int y1 = std::min(o.height, y0 + block);
+    parallelForDynamic(y1 - y0, 1, [&](std::int64_t r) {
+      int y = y0 + static_cast<int>(r);
+      std::size_t samples = 0, skipped = 0;
+      for (int x = 0; x < o.width; ++x) {
+        Vec3 ro, rd;
+        cameraRay(f, o.width, o.height, x, y, ro, rd);
+        RayResult R = tracer.trace(ro, rd);
+        samples += R.samples;
+        skipped += R.skipped;
+        for (int c = 0; c < 3; ++c)
+          img.at(x, y, c) = static_cast<std::uint8_t>(std::lround(std::clamp(R.rgb[c], 0.0, 255.0)));
+      }
+      rowSamples[y] = samples;
+      rowSkipped[y] = skipped;
+    });
+    progress.update("render", static_cast<double>(y1) / o.height);
+  }
+  if (stats) {
+    stats->seconds = sw.seconds();
+    stats->preparationSeconds = prepSeconds;
+    stats->samples = 0;
+    stats->cellsSkipped = 0;
+    for (int y = 0; y < o.height; ++y) {
+      stats->samples += rowSamples[y];
+      stats->cellsSkipped += rowSkipped[y];
+    }
+  }
+  return img;
+}
+
+}  // namespace anatex
