@@ -84,7 +84,9 @@ nlohmann::json SynthResult::toJson() const {
   j["iterations"] = nlohmann::json::array();
   for (const auto& r : iterations)
     j["iterations"].push_back({{"level", r.level}, {"iteration", r.iteration}, {"size", r.size},
-                               {"energy", r.energy}, {"kopf_energy", r.kopfEnergy}, {"seconds", r.seconds}});
+                               {"energy", r.energy}, {"kopf_energy", r.kopfEnergy}, {"seconds", r.seconds},
+                               {"search_seconds", r.searchSeconds}, {"optimise_seconds", r.optimiseSeconds},
+                               {"histogram_seconds", r.histogramSeconds}});
   j["coverage"] = coverage;
   j["max_use_vs_uniform"] = maxUse;
   j["pca_dims"] = pcaDims;
@@ -426,7 +428,7 @@ class Engine {
               int m = prev[slot(a, cn)];
               if (m < 0) continue;
               int id = E.anchorAt(E.anchorX(m) - st() * dp, E.anchorY(m) - st() * dq);
-              if (id < 0) continue;
+              if (id < 0 || std::find(cand.begin(), cand.end(), id) != cand.end()) continue;
               cand.push_back(id);
             }
           // The matches of the same centre in the two adjacent slices (along the normal):
@@ -438,7 +440,7 @@ class Engine {
             if (o_.periodic) cn[a] = wrapOrClamp(cn[a]);
             else if (cn[a] < 0 || cn[a] >= S_.n) continue;
             int m = prev[slot(a, cn)];
-            if (m >= 0) cand.push_back(m);
+            if (m >= 0 && std::find(cand.begin(), cand.end(), m) == cand.end()) cand.push_back(m);
           }
           const std::size_t base = cand.size();
           for (std::size_t t = 0; t < base; ++t)
@@ -652,23 +654,31 @@ class Engine {
           const std::vector<float>* fac = factors ? &(*factors)[exOf_[a]] : nullptr;
           const int p = kPlane[a][0], q = kPlane[a][1];
           if (!framed) {
-            for (int b = 0; b < N; ++b) {
-              int cq = v[q] - (b - h);
-              if (o_.periodic) cq = ((cq % n) + n) % n;
-              if (!inPlaneRange(cq)) continue;
-              for (int t = 0; t < N; ++t) {
-                int cp = v[p] - (t - h);
-                if (o_.periodic) cp = ((cp % n) + n) % n;
-                if (!inPlaneRange(cp)) continue;
-                Index3 c = v;
-                c[p] = cp;
-                c[q] = cq;
-                int s = slot(a, c);
-                int id = S_.match[a][s];
+            // The centres covering v in this slice: offsets t (columns) and b (rows) whose
+            // centre coordinate is a valid centre, with that coordinate / step.
+            int nP = 0, nQ = 0, tP[32], iP[32], bQ[32], iQ[32];
+            for (int t = 0; t < N; ++t) {
+              int cp = v[p] - (t - h);
+              if (o_.periodic) cp = (cp + n) % n;
+              if (inPlaneRange(cp)) tP[nP] = t, iP[nP++] = cp / st();
+              int cq = v[q] - (t - h);
+              if (o_.periodic) cq = (cq + n) % n;
+              if (inPlaneRange(cq)) bQ[nQ] = t, iQ[nQ++] = cq / st();
+            }
+            const int h2 = (n + st() - 1) / st();
+            const int* matchA = S_.match[a].data();
+            const float* wA = w[a].data();
+            for (int jq = 0; jq < nQ; ++jq) {
+              const int b = bQ[jq];
+              const int rowSlot = (v[a] * h2 + iQ[jq]) * h2;
+              for (int jp = 0; jp < nP; ++jp) {
+                const int t = tP[jp];
+                const int s = rowSlot + iP[jp];
+                int id = matchA[s];
                 if (id < 0) continue;
                 int ex0 = E.anchorX(id) + t - h, ey0 = E.anchorY(id) + b - h;
                 std::size_t px = static_cast<std::size_t>(ey0) * E.image.width + ex0;
-                float wt = w[a][s] * (fac ? (*fac)[px] : 1.f);
+                float wt = wA[s] * (fac ? (*fac)[px] : 1.f);
                 push(&E.image.v[px * C], wt);
               }
             }
@@ -695,8 +705,9 @@ class Engine {
         } else if (o_.solver == Solver::Average) {
           for (int ch = 0; ch < C; ++ch) dst[ch] = static_cast<float>(mean[ch]);
         } else {
-          // Mode seeking: a few mean-shift steps from the weighted mean with a Gaussian
-          // kernel of half the contributions' weighted spread, then the nearest proposal.
+          // Mode seeking: a few mean-shift steps from the weighted mean with a Cauchy
+          // kernel 1 / (1 + d^2 / 2 sigma^2), sigma = modeBandwidth x the proposals'
+          // weighted spread, then the proposal nearest to the mode is copied.
           double var = 0;
           for (int i = 0; i < m; ++i)
             for (int ch = 0; ch < C; ++ch) {
@@ -705,17 +716,17 @@ class Engine {
             }
           var /= wsum;
           const double inv2s2 = 1.0 / (2.0 * std::max(1.0, o_.modeBandwidth * o_.modeBandwidth * var));
-          std::vector<double> acc(C);
+          double acc[8];
           for (int step = 0; step < o_.modeSteps; ++step) {
             double ws = 0;
-            std::fill(acc.begin(), acc.end(), 0.0);
+            std::fill(acc, acc + C, 0.0);
             for (int i = 0; i < m; ++i) {
               double d = 0;
               for (int ch = 0; ch < C; ++ch) {
                 double diff = vals[static_cast<std::size_t>(i) * C + ch] - mean[ch];
                 d += diff * diff;
               }
-              double k = wts[i] * std::exp(-d * inv2s2);
+              double k = wts[i] / (1.0 + d * inv2s2);  // Cauchy kernel: cheap, heavy-tailed
               ws += k;
               for (int ch = 0; ch < C; ++ch) acc[ch] += k * vals[static_cast<std::size_t>(i) * C + ch];
             }
@@ -986,10 +997,16 @@ SynthResult Engine::run() {
     for (int it = 0; it < o_.iterations[level_]; ++it) {
       Stopwatch isw;
       search(it, ann);
+      const double tSearch = isw.seconds();
       auto factors = histogramFactors();
+      const double tHist = isw.seconds();
       optimise(&factors, false);
+      const double tOpt = isw.seconds();
       if (o_.histogramTransfer) histogramTransfer();
       recordEnergy(it, isw.seconds());
+      result_.iterations.back().searchSeconds = tSearch;
+      result_.iterations.back().optimiseSeconds = tOpt - tHist;
+      result_.iterations.back().histogramSeconds = (tHist - tSearch) + (isw.seconds() - tOpt);
       ++doneIt;
       progress_.update("synthesis", double(doneIt) / totalIt);
     }

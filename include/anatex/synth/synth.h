@@ -132,7 +132,8 @@ struct IterationRecord {
   int level = 0, iteration = 0, size = 0;
   double energy = 0;          // as above
   double kopfEnergy = 0;      // mean ||s - e||^r per centre (Kopf eq. 1 / #terms)
-  double seconds = 0;
+  double seconds = 0;          // the whole iteration
+  double searchSeconds = 0, optimiseSeconds = 0, histogramSeconds = 0;  // its phases
 };
 
 struct SynthResult {

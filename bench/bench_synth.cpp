@@ -1,0 +1,112 @@
+// bench_synth: seconds and peak memory of solid synthesis (synth::synthesize) per size.
+//   bench_synth [OUT.json] [sizes...]      (default bench_synth.json, sizes 64 128 256)
+// Exemplar: ../shared/data/exemplars/gravel.png (downsampled to 128 x 128, the issue's
+// setting) when present, else a synthetic 128 x 128 blob texture. Every size runs in a
+// forked child so that its peak resident memory (wait4 ru_maxrss) is its own.
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "anatex/core/parallel.h"
+#include "anatex/core/random.h"
+#include "anatex/core/system.h"
+#include "anatex/io/png_io.h"
+#include "anatex/io/report.h"
+#include "anatex/synth/synth.h"
+
+using namespace anatex;
+
+namespace {
+Image2D syntheticExemplar() {
+  Image2D img(128, 128, 1);
+  for (int y = 0; y < 128; ++y)
+    for (int x = 0; x < 128; ++x) img.at(x, y, 0) = static_cast<std::uint8_t>(90 + 40 * uniform01(9, x, y));
+  for (int d = 0; d < 400; ++d) {
+    double cx = uniform01(9, 2, d) * 128, cy = uniform01(9, 3, d) * 128, r = 2 + 4 * uniform01(9, 4, d);
+    for (int y = 0; y < 128; ++y)
+      for (int x = 0; x < 128; ++x)
+        if ((x - cx) * (x - cx) + (y - cy) * (y - cy) < r * r) img.at(x, y, 0) = d % 2 ? 40 : 210;
+  }
+  return img;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string out = argc > 1 ? argv[1] : "bench_synth.json";
+  std::vector<int> sizes;
+  for (int i = 2; i < argc; ++i) sizes.push_back(std::stoi(argv[i]));
+  if (sizes.empty()) sizes = {64, 128, 256};
+  // The exemplar: $ANATEX_BENCH_EXEMPLAR, else ../shared/data/exemplars/gravel.png from the
+  // repository root (the working directory, or three folders above this executable).
+  std::string path;
+  if (const char* e = std::getenv("ANATEX_BENCH_EXEMPLAR")) path = e;
+  for (const std::filesystem::path& cand :
+       {std::filesystem::path("../shared/data/exemplars/gravel.png"),
+        std::filesystem::read_symlink("/proc/self/exe").parent_path() / "../../../shared/data/exemplars/gravel.png"})
+    if (path.empty() && std::filesystem::exists(cand)) path = cand.lexically_normal().string();
+  synth::Exemplar ex;
+  std::string exName;
+  if (!path.empty() && std::filesystem::exists(path)) {
+    ex.image = readImage2D(path);
+    exName = path + " (downsampled to 128 px)";
+  } else {
+    ex.image = syntheticExemplar();
+    exName = "synthetic 128x128 blobs";
+  }
+  setThreadCount(0);
+  nlohmann::json j;
+  j["machine"] = machineDescription();
+  j["threads"] = threadCount();
+  j["exemplar"] = exName;
+  j["runs"] = nlohmann::json::array();
+  for (int n : sizes) {
+    int fd[2];
+    if (pipe(fd) != 0) return 1;
+    pid_t pid = fork();
+    if (pid == 0) {
+      close(fd[0]);
+      synth::SynthOptions o;
+      o.size = n;
+      o.periodic = true;
+      Stopwatch sw;
+      synth::SynthResult r = synth::synthesize(ex, o);
+      double s = sw.seconds();
+      nlohmann::json c = {{"seconds", s}, {"stages", r.stages}, {"final_energy", r.iterations.back().energy}};
+      std::string txt = c.dump();
+      if (write(fd[1], txt.data(), txt.size()) < 0) _exit(2);
+      close(fd[1]);
+      _exit(0);
+    }
+    close(fd[1]);
+    std::string txt;
+    char buf[4096];
+    for (ssize_t k; (k = read(fd[0], buf, sizeof buf)) > 0;) txt.append(buf, k);
+    close(fd[0]);
+    int status = 0;
+    rusage ru{};
+    wait4(pid, &status, 0, &ru);
+    nlohmann::json run = {{"size", n}, {"peak_mb", ru.ru_maxrss / 1024.0},
+                          {"cpu_seconds", ru.ru_utime.tv_sec + ru.ru_utime.tv_usec * 1e-6 + ru.ru_stime.tv_sec +
+                                              ru.ru_stime.tv_usec * 1e-6}};
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 0 && !txt.empty()) {
+      nlohmann::json c = nlohmann::json::parse(txt);
+      run["seconds"] = c["seconds"];
+      run["stages"] = c["stages"];
+      run["final_energy"] = c["final_energy"];
+    } else {
+      run["error"] = "child failed";
+    }
+    std::fprintf(stderr, "size %d: %s\n", n, run.dump().c_str());
+    j["runs"].push_back(run);
+  }
+  writeJson(out, j);
+  return 0;
+}

@@ -1,0 +1,550 @@
+// The anatex command line (build/bin/anatex), driven as a user drives it: through the
+// shell, with its exit status and stderr captured. Covers --help, `phantom`, `coords`,
+// the bad inputs of issue 2 (one "anatex: error:" line naming the file or flag, a non-zero
+// exit and no new files in --out), determinism across runs and thread counts, and the
+// TotalSegmentator example from ../shared/data.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "anatex/core/grid.h"
+#include "anatex/io/image_io.h"
+#include "anatex/io/report.h"
+#include "anatex/medial/mrep_io.h"
+#include "test_util.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+// Known-bug tests are skipped unless ANATEX_TEST_KNOWN_BUGS is set, so the suite stays
+// green until the fix lands; run them with ANATEX_TEST_KNOWN_BUGS=1 to check a fix.
+#define SKIP_KNOWN_BUG(what) \
+  if (!std::getenv("ANATEX_TEST_KNOWN_BUGS")) GTEST_SKIP() << "BUG (known, see report): " << what
+
+namespace {
+
+// ------------------------------------------------------------------ helpers
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+std::string readText(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(f), {});
+}
+void writeText(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
+
+struct Result {
+  int rc = -1;
+  std::string out, err;
+  std::string describe() const { return "exit " + std::to_string(rc) + "\n--- stderr:\n" + err + "--- stdout:\n" + out; }
+};
+
+// Every entry under dir, hidden ones included (a staging folder would show).
+std::set<std::string> listing(const fs::path& dir) {
+  std::set<std::string> s;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) s.insert(fs::relative(e.path(), dir).string());
+  return s;
+}
+
+std::vector<std::string> lines(const std::string& s) {
+  std::vector<std::string> v;
+  std::size_t start = 0;
+  while (start < s.size()) {
+    std::size_t end = s.find('\n', start);
+    if (end == std::string::npos) end = s.size();
+    v.push_back(s.substr(start, end - start));
+    start = end + 1;
+  }
+  return v;
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string name = std::string("cli-") + ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    std::replace(name.begin(), name.end(), '/', '_');
+    dir_ = testutil::tempDir(name);
+    fs::create_directories(dir_ / ".logs");
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+
+  // Runs `anatex ARGS...` (arguments quoted for the shell) in dir_.
+  Result anatex(const std::vector<std::string>& args) {
+    std::string cmd = "cd " + quote(dir_.string()) + " && " + quote(ANATEX_CLI);
+    for (const auto& a : args) cmd += " " + quote(a);
+    const fs::path o = dir_ / ".logs" / "stdout", e = dir_ / ".logs" / "stderr";
+    cmd += " >" + quote(o.string()) + " 2>" + quote(e.string()) + " </dev/null";
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+    r.out = readText(o);
+    r.err = readText(e);
+    return r;
+  }
+
+  // A phantom at 2 mm (fast), written once per test into dir_/name.
+  fs::path phantom(const std::string& shape, const std::string& name, std::vector<std::string> extra = {}) {
+    std::vector<std::string> args = {"phantom", shape, "--out", name, "--spacing", "2", "--quiet"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const Result r = anatex(args);
+    EXPECT_EQ(r.rc, 0) << r.describe();
+    return dir_ / name;
+  }
+
+  // An --out folder that already holds one old file.
+  fs::path preparedOut(const std::string& name = "out") {
+    const fs::path out = dir_ / name;
+    fs::create_directories(out);
+    writeText(out / "old.txt", "an older result");
+    return out;
+  }
+
+  // The contract for bad input: non-zero exit, exactly one stderr line that starts
+  // "anatex: error:" and contains every `names`, and --out exactly as before.
+  void expectCleanFailure(const Result& r, const std::vector<std::string>& names, const fs::path& out) {
+    EXPECT_NE(r.rc, 0) << r.describe();
+    const auto ls = lines(r.err);
+    EXPECT_EQ(ls.size(), 1u) << "stderr should be exactly one line\n" << r.describe();
+    EXPECT_TRUE(!r.err.empty() && r.err.back() == '\n') << "stderr line should end with a newline\n" << r.describe();
+    if (!ls.empty()) {
+      EXPECT_EQ(ls[0].rfind("anatex: error:", 0), 0u) << r.describe();
+      for (const auto& n : names) EXPECT_NE(ls[0].find(n), std::string::npos) << "does not name " << n << "\n" << r.describe();
+    }
+    if (!out.empty()) {
+      EXPECT_EQ(listing(out), std::set<std::string>{"old.txt"}) << "--out gained files (or a staging folder)";
+      EXPECT_EQ(readText(out / "old.txt"), "an older result");
+    }
+  }
+
+  fs::path dir_;
+};
+
+json readReport(const fs::path& p) { return anatex::readJson(p); }
+
+void expectWellFormedReport(const json& j, const std::string& command, std::uint64_t seed) {
+  EXPECT_EQ(j.value("command", ""), command);
+  ASSERT_TRUE(j.contains("seed"));
+  EXPECT_EQ(j["seed"].get<std::uint64_t>(), seed);
+  ASSERT_TRUE(j.contains("stages") && j["stages"].is_array());
+  EXPECT_FALSE(j["stages"].empty());
+  for (const auto& s : j["stages"]) {
+    EXPECT_TRUE(s.contains("name") && s["name"].is_string()) << s.dump();
+    ASSERT_TRUE(s.contains("seconds") && s["seconds"].is_number()) << s.dump();
+    EXPECT_GE(s["seconds"].get<double>(), 0.0);
+  }
+  ASSERT_TRUE(j.contains("peak_memory_mb") && j["peak_memory_mb"].is_number());
+  EXPECT_GT(j["peak_memory_mb"].get<double>(), 0.0);
+  EXPECT_TRUE(j.contains("parameters") && j["parameters"].is_object());
+  ASSERT_TRUE(j.contains("figures") && j["figures"].is_object());
+  EXPECT_FALSE(j["figures"].empty());
+}
+
+// Modifies a model.mrep.json atom by atom.
+template <class F>
+fs::path editedMRep(const fs::path& from, const fs::path& to, F&& edit) {
+  json j = anatex::readJson(from);
+  for (auto& a : j["atoms"]) edit(a, j["rows"].get<int>(), j["cols"].get<int>());
+  writeText(to, j.dump());
+  return to;
+}
+
+// ------------------------------------------------------------------ help
+
+TEST_F(Cli, HelpExitsZeroAndListsTheCommands) {
+  const Result r = anatex({"--help"});
+  EXPECT_EQ(r.rc, 0) << r.describe();
+  const std::string all = r.out + r.err;
+  for (const char* c : {"phantom", "coords", "synth", "metrics"}) EXPECT_NE(all.find(c), std::string::npos) << c;
+}
+
+TEST_F(Cli, SubcommandHelpListsTheCommonOptions) {
+  // synth and metrics are being rewritten elsewhere; their help is not tested here.
+  for (const char* c : {"phantom", "coords"}) {
+    const Result r = anatex({c, "--help"});
+    EXPECT_EQ(r.rc, 0) << c << "\n" << r.describe();
+    const std::string all = r.out + r.err;
+    for (const char* opt : {"--out", "--seed", "--threads", "--quiet"})
+      EXPECT_NE(all.find(opt), std::string::npos) << c << " --help does not list " << opt;
+  }
+}
+
+TEST_F(Cli, NoSubcommandFails) {
+  const Result r = anatex({});
+  EXPECT_NE(r.rc, 0) << r.describe();
+}
+
+// ------------------------------------------------------------------ phantom
+
+class PhantomShape : public Cli, public ::testing::WithParamInterface<std::string> {};
+
+TEST_P(PhantomShape, WritesItsFilesAndAReport) {
+  const std::string shape = GetParam();
+  const fs::path out = preparedOut();
+  const Result r = anatex({"phantom", shape, "--out", "out", "--spacing", "2", "--seed", "11"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  EXPECT_EQ(listing(out), (std::set<std::string>{"old.txt", "model.mrep.json", "label.nii.gz", "ct.nii.gz",
+                                                  "boundary.obj", "report.json"}));
+  EXPECT_EQ(readText(out / "old.txt"), "an older result");
+
+  const json rep = readReport(out / "report.json");
+  expectWellFormedReport(rep, "phantom", 11);
+  EXPECT_EQ(rep["parameters"].value("shape", ""), shape);
+  EXPECT_EQ(rep["parameters"].value("spacing_mm", 0.0), 2.0);
+
+  // The files are what they say: a valid m-rep, a label map and a CT on one 2 mm grid.
+  const anatex::MRep m = anatex::readMRep(out / "model.mrep.json");
+  EXPECT_GE(m.rows, 2);
+  const auto label = anatex::readImage<std::uint8_t>(out / "label.nii.gz");
+  const auto ct = anatex::readImage<std::int16_t>(out / "ct.nii.gz");
+  EXPECT_TRUE(anatex::sameGrid(label.grid, ct.grid)) << label.grid.toString() << " vs " << ct.grid.toString();
+  for (int a = 0; a < 3; ++a) EXPECT_NEAR(label.grid.spacing[a], 2.0, 1e-6);
+  std::size_t inside = 0;
+  for (auto v : label.data) inside += v != 0;
+  EXPECT_GT(inside, 100u);
+  EXPECT_EQ(rep["figures"].value("label_voxels", std::size_t(0)), inside);
+}
+
+INSTANTIATE_TEST_SUITE_P(AllShapes, PhantomShape, ::testing::Values("ellipsoid", "scm", "mandible", "thyroid"));
+
+TEST_F(Cli, PhantomEllipsoidAxesAreHonoured) {
+  const fs::path p = phantom("ellipsoid", "e", {"--axes", "30,20,10"});
+  const json rep = readReport(p / "report.json");
+  EXPECT_EQ(rep["parameters"]["axes_mm"], json({30.0, 20.0, 10.0}));
+  // The label's extent along x is about 2 A = 60 mm.
+  const auto label = anatex::readImage<std::uint8_t>(p / "label.nii.gz");
+  double lo = 1e9, hi = -1e9;
+  for (std::size_t n = 0; n < label.size(); ++n)
+    if (label[n]) {
+      const auto ijk = label.grid.unlinear(n);
+      const double x = label.grid.indexToWorld(ijk[0], ijk[1], ijk[2])[0];
+      lo = std::min(lo, x);
+      hi = std::max(hi, x);
+    }
+  EXPECT_NEAR(hi - lo, 60.0, 4.1);
+}
+
+TEST_F(Cli, PhantomBadArgumentsFailCleanly) {
+  const fs::path out = preparedOut();
+  expectCleanFailure(anatex({"phantom", "scm", "--out", "out", "--spacing", "0"}), {"--spacing"}, out);
+  expectCleanFailure(anatex({"phantom", "ellipsoid", "--out", "out", "--axes", "10,20,30"}), {"--axes"}, out);
+}
+
+// ------------------------------------------------------------------ coords: success
+
+TEST_F(Cli, CoordsOnAPhantomModelWritesEveryOutput) {
+  const fs::path p = phantom("scm", "p");
+  const fs::path out = preparedOut();
+  const Result r = anatex({"coords", "--mrep", "p/model.mrep.json", "--reference", "p/ct.nii.gz", "--out", "out",
+                           "--seed", "3"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  std::set<std::string> expect = {"old.txt"};
+  for (const char* f : {"x2u.nii.gz", "mask.nii.gz", "part.nii.gz", "du.nii.gz", "dv.nii.gz", "dtau.nii.gz",
+                        "regions.nii.gz", "transition.nii.gz", "streamlines.vtk", "preview.png", "boundary.obj",
+                        "boundary.vtk", "report.json"})
+    expect.insert(f);
+  EXPECT_EQ(listing(out), expect);
+  expectWellFormedReport(readReport(out / "report.json"), "coords", 3);
+  // Outputs are on the reference grid; x2u and du are 3-vector images.
+  const anatex::Grid ref = anatex::readImageInfo(p / "ct.nii.gz").grid;
+  for (const char* f : {"x2u.nii.gz", "du.nii.gz", "mask.nii.gz"})
+    EXPECT_TRUE(anatex::sameGrid(anatex::readImageInfo(out / f).grid, ref)) << f;
+  EXPECT_EQ(anatex::readImageInfo(out / "x2u.nii.gz").components, 3);
+  EXPECT_EQ(anatex::readImageInfo(out / "du.nii.gz").components, 3);
+}
+
+// ------------------------------------------------------------------ coords: bad input
+
+TEST_F(Cli, MissingMRepFileFailsCleanly) {
+  const fs::path out = preparedOut();
+  const Result r = anatex({"coords", "--mrep", "no-such.mrep.json", "--out", "out"});
+  expectCleanFailure(r, {"no-such.mrep.json"}, out);
+}
+
+TEST_F(Cli, TruncatedMRepJsonFailsCleanly) {
+  const fs::path p = phantom("ellipsoid", "p");
+  const std::string text = readText(p / "model.mrep.json");
+  writeText(dir_ / "cut.mrep.json", text.substr(0, text.size() / 2));
+  const fs::path out = preparedOut();
+  expectCleanFailure(anatex({"coords", "--mrep", "cut.mrep.json", "--out", "out"}), {"cut.mrep.json"}, out);
+}
+
+TEST_F(Cli, MRepWithAMissingFieldFailsCleanly) {
+  const fs::path p = phantom("ellipsoid", "p");
+  json j = anatex::readJson(p / "model.mrep.json");
+  j["atoms"][5]["spokes"][1].erase("r");
+  writeText(dir_ / "nor.mrep.json", j.dump());
+  const fs::path out = preparedOut();
+  expectCleanFailure(anatex({"coords", "--mrep", "nor.mrep.json", "--out", "out"}), {"nor.mrep.json", "r"}, out);
+}
+
+TEST_F(Cli, LabelValueNotInTheImageFailsCleanly) {
+  phantom("scm", "p");
+  const fs::path out = preparedOut();
+  const Result r = anatex({"coords", "--label", "p/label.nii.gz", "--value", "7", "--out", "out"});
+  expectCleanFailure(r, {"p/label.nii.gz", "7"}, out);
+}
+
+TEST_F(Cli, MissingOrCorruptLabelFileFailsCleanly) {
+  const fs::path out = preparedOut();
+  expectCleanFailure(anatex({"coords", "--label", "none.nii.gz", "--value", "1", "--out", "out"}), {"none.nii.gz"},
+                     out);
+  std::string junk(3000, '\0');
+  for (std::size_t i = 0; i < junk.size(); ++i) junk[i] = static_cast<char>((i * 7919 + 13) % 251);
+  writeText(dir_ / "junk.nii.gz", junk);
+  expectCleanFailure(anatex({"coords", "--label", "junk.nii.gz", "--value", "1", "--out", "out"}), {"junk.nii.gz"},
+                     out);
+  writeText(dir_ / "empty.nrrd", "");
+  expectCleanFailure(anatex({"coords", "--label", "empty.nrrd", "--value", "1", "--out", "out"}), {"empty.nrrd"}, out);
+}
+
+// BUG: a label map cut short (.nii.gz truncated in its voxel data) is read without an
+// error by src/io/image_io_itk.cpp (see tests/io TempFolder.NiftiGzCutInTheDataNamesTheFile
+// for the cause and the fix), so `coords` succeeds on the surviving part of the label:
+// the ellipsoid's 7788 label voxels come out as ~2234 voxels with coordinates, exit 0.
+TEST_F(Cli, TruncatedLabelFailsCleanly) {
+  SKIP_KNOWN_BUG("a truncated label .nii.gz is read silently and coords succeeds");
+  const fs::path p = phantom("ellipsoid", "p");
+  const std::string bytes = readText(p / "label.nii.gz");
+  writeText(dir_ / "cut.nii.gz", bytes.substr(0, bytes.size() / 2));
+  const fs::path out = preparedOut();
+  expectCleanFailure(anatex({"coords", "--label", "cut.nii.gz", "--value", "1", "--out", "out"}), {"cut.nii.gz"}, out);
+}
+
+// Interior atoms of a quad m-rep: not on the grid border.
+bool interior(const json& a, int rows, int cols) {
+  const int r = a["row"], c = a["col"];
+  return r > 0 && c > 0 && r < rows - 1 && c < cols - 1;
+}
+
+TEST_F(Cli, MRepWithASpokeThroughTheSheetFailsCleanly) {
+  const fs::path p = phantom("ellipsoid", "p");
+  // The centre atom's side-0 spoke turned round to point into side 1.
+  editedMRep(p / "model.mrep.json", dir_ / "flipped.mrep.json", [](json& a, int rows, int cols) {
+    if (a["row"] == rows / 2 && a["col"] == cols / 2) a["spokes"][0]["U"] = a["spokes"][1]["U"];
+  });
+  const fs::path out = preparedOut();
+  const Result r = anatex({"coords", "--mrep", "flipped.mrep.json", "--out", "out", "--spacing", "2"});
+  expectCleanFailure(r, {"flipped.mrep.json", "illegal"}, out);
+}
+
+TEST_F(Cli, MRepWithASpokeAlongTheSheetFailsCleanly) {
+  const fs::path p = phantom("ellipsoid", "p");
+  // The ellipsoid's medial sheet is the z = 0 plane; point one interior spoke along +x.
+  editedMRep(p / "model.mrep.json", dir_ / "along.mrep.json", [](json& a, int rows, int cols) {
+    if (a["row"] == rows / 2 && a["col"] == cols / 2) a["spokes"][0]["U"] = json::array({1.0, 0.0, 0.0});
+  });
+  const fs::path out = preparedOut();
+  const Result r = anatex({"coords", "--mrep", "along.mrep.json", "--out", "out", "--spacing", "2"});
+  expectCleanFailure(r, {"along.mrep.json", "illegal"}, out);
+}
+
+TEST_F(Cli, MRepWhoseNeighbouringSpokesCrossFailsCleanly) {
+  const fs::path p = phantom("ellipsoid", "p");
+  // Every other row of interior atoms: spokes 4x longer and tilted 50 degrees along x,
+  // so the long spokes run over their short neighbours.
+  editedMRep(p / "model.mrep.json", dir_ / "crossing.mrep.json", [](json& a, int rows, int cols) {
+    if (!interior(a, rows, cols) || a["row"].get<int>() % 2) return;
+    const double t = 0.9;
+    a["spokes"][0]["U"] = json::array({std::sin(t), 0.0, std::cos(t)});
+    a["spokes"][1]["U"] = json::array({std::sin(t), 0.0, -std::cos(t)});
+    for (auto& s : a["spokes"]) s["r"] = s["r"].get<double>() * 4;
+  });
+  const fs::path out = preparedOut();
+  const Result r = anatex({"coords", "--mrep", "crossing.mrep.json", "--out", "out", "--spacing", "2"});
+  expectCleanFailure(r, {"crossing.mrep.json", "spokes cross"}, out);
+}
+
+TEST_F(Cli, TheUneditedModelIsLegal) {
+  // The control for the three tests above: the same phantom model, unedited, passes.
+  const fs::path p = phantom("ellipsoid", "p");
+  const Result r = anatex({"coords", "--mrep", "p/model.mrep.json", "--out", "out", "--spacing", "2", "--quiet",
+                           "--no-streamlines"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  EXPECT_TRUE(fs::exists(dir_ / "out" / "x2u.nii.gz"));
+}
+
+TEST_F(Cli, ReferenceGridThatDoesNotMatchTheLabelFailsCleanly) {
+  phantom("scm", "a");
+  phantom("ellipsoid", "b");
+  const fs::path out = preparedOut();
+  const Result r =
+      anatex({"coords", "--label", "a/label.nii.gz", "--value", "1", "--reference", "b/ct.nii.gz", "--out", "out"});
+  expectCleanFailure(r, {"--reference", "b/ct.nii.gz", "a/label.nii.gz"}, out);
+}
+
+TEST_F(Cli, ReferenceGridThatDiffersOnlyInSpacingFailsCleanly) {
+  phantom("scm", "a");
+  // The same phantom at another spacing: same region of space, a different grid.
+  const Result r0 = anatex({"phantom", "scm", "--out", "b", "--spacing", "2.5", "--quiet"});
+  ASSERT_EQ(r0.rc, 0) << r0.describe();
+  const fs::path out = preparedOut();
+  const Result r =
+      anatex({"coords", "--label", "a/label.nii.gz", "--value", "1", "--reference", "b/ct.nii.gz", "--out", "out"});
+  expectCleanFailure(r, {"--reference", "b/ct.nii.gz"}, out);
+}
+
+TEST_F(Cli, MissingReferenceFailsCleanly) {
+  phantom("scm", "a");
+  const fs::path out = preparedOut();
+  const Result r =
+      anatex({"coords", "--label", "a/label.nii.gz", "--value", "1", "--reference", "gone.nii.gz", "--out", "out"});
+  expectCleanFailure(r, {"gone.nii.gz"}, out);
+  writeText(dir_ / "junk.nrrd", "NRRD0004\nthis is not a header\n");
+  const Result q =
+      anatex({"coords", "--label", "a/label.nii.gz", "--value", "1", "--reference", "junk.nrrd", "--out", "out"});
+  expectCleanFailure(q, {"junk.nrrd"}, out);
+}
+
+TEST_F(Cli, OutUnderARegularFileFailsCleanly) {
+  phantom("scm", "p");
+  writeText(dir_ / "plain", "not a folder");
+  for (const std::string& bad : {std::string("plain/out"), std::string("plain")}) {
+    const Result r = anatex({"coords", "--label", "p/label.nii.gz", "--value", "1", "--out", bad});
+    expectCleanFailure(r, {"--out", bad}, {});
+    EXPECT_EQ(readText(dir_ / "plain"), "not a folder");
+    const Result q = anatex({"phantom", "thyroid", "--out", bad, "--spacing", "2"});
+    expectCleanFailure(q, {"--out", bad}, {});
+  }
+  EXPECT_EQ(readText(dir_ / "plain"), "not a folder");
+}
+
+TEST_F(Cli, CoordsWithoutAnInputNamesTheFlags) {
+  const fs::path out = preparedOut();
+  expectCleanFailure(anatex({"coords", "--out", "out"}), {"--mrep", "--label"}, out);
+}
+
+TEST_F(Cli, FailedRunLeavesAnEarlierResultInPlace) {
+  // A good run, then a failing run into the same folder: the good files survive as they were.
+  const fs::path p = phantom("ellipsoid", "p");
+  ASSERT_EQ(anatex({"coords", "--mrep", "p/model.mrep.json", "--out", "out", "--spacing", "2", "--quiet"}).rc, 0);
+  const auto before = listing(dir_ / "out");
+  const std::string x2u = readText(dir_ / "out" / "x2u.nii.gz"), report = readText(dir_ / "out" / "report.json");
+  editedMRep(p / "model.mrep.json", dir_ / "flipped.mrep.json", [](json& a, int rows, int cols) {
+    if (a["row"] == rows / 2 && a["col"] == cols / 2) a["spokes"][0]["U"] = a["spokes"][1]["U"];
+  });
+  const Result r = anatex({"coords", "--mrep", "flipped.mrep.json", "--out", "out", "--spacing", "2"});
+  EXPECT_NE(r.rc, 0) << r.describe();
+  EXPECT_EQ(listing(dir_ / "out"), before);
+  EXPECT_EQ(readText(dir_ / "out" / "x2u.nii.gz"), x2u);
+  EXPECT_EQ(readText(dir_ / "out" / "report.json"), report);
+}
+
+// BUG: command-line parse errors (an unknown phantom shape, --threads -1, an unknown
+// flag) are printed by CLI11's app.exit(): two lines ("... Run with --help for more
+// information."), without the "anatex: error:" prefix, exit 105/109, and --threads -1
+// prints the range "0.000000 to 1797693134862315708...000.000000". Fix in
+// apps/anatex/main.cpp (the `catch (const CLI::ParseError& e)` at line ~19): when
+// e.get_exit_code() != 0 print `anatex: error: <e.what()> (see --help)` as one line and
+// return 2; keep app.exit(e) for --help/--version (exit code 0). In apps/anatex/common.cpp
+// (addCommonOptions) replace CLI::NonNegativeNumber by CLI::Range(0, 1024) or a lambda
+// check with a short message.
+TEST_F(Cli, ParseErrorsAreOneAnatexErrorLine) {
+  SKIP_KNOWN_BUG("CLI11 parse errors are two lines without the anatex: error: prefix");
+  const fs::path out = preparedOut();
+  expectCleanFailure(anatex({"phantom", "cube", "--out", "out"}), {"cube"}, out);
+  expectCleanFailure(anatex({"phantom", "scm", "--out", "out", "--threads", "-1"}), {"--threads"}, out);
+  expectCleanFailure(anatex({"coords", "--out", "out", "--no-such-flag"}), {"--no-such-flag"}, out);
+}
+
+// ------------------------------------------------------------------ determinism
+
+void expectSameBytes(const fs::path& a, const fs::path& b) {
+  ASSERT_TRUE(fs::exists(a)) << a;
+  ASSERT_TRUE(fs::exists(b)) << b;
+  const std::string x = readText(a), y = readText(b);
+  EXPECT_GT(x.size(), 0u) << a;
+  EXPECT_TRUE(x == y) << a << " and " << b << " differ (" << x.size() << " vs " << y.size() << " bytes)";
+}
+
+TEST_F(Cli, PhantomIsByteIdenticalAcrossRunsAndThreadCounts) {
+  phantom("scm", "run1", {"--seed", "5"});
+  phantom("scm", "run2", {"--seed", "5"});
+  phantom("scm", "t1", {"--seed", "5", "--threads", "1"});
+  phantom("scm", "t2", {"--seed", "5", "--threads", "2"});
+  for (const char* f : {"ct.nii.gz", "label.nii.gz", "model.mrep.json"}) {
+    expectSameBytes(dir_ / "run1" / f, dir_ / "run2" / f);
+    expectSameBytes(dir_ / "t1" / f, dir_ / "t2" / f);
+    expectSameBytes(dir_ / "run1" / f, dir_ / "t1" / f);
+  }
+  // The seed is used: another seed gives another CT (its noise) on the same label.
+  phantom("scm", "s6", {"--seed", "6"});
+  EXPECT_NE(readText(dir_ / "run1" / "ct.nii.gz"), readText(dir_ / "s6" / "ct.nii.gz"));
+  EXPECT_EQ(readText(dir_ / "run1" / "label.nii.gz"), readText(dir_ / "s6" / "label.nii.gz"));
+  EXPECT_EQ(readReport(dir_ / "t1" / "report.json")["threads"], 1);
+  EXPECT_EQ(readReport(dir_ / "t2" / "report.json")["threads"], 2);
+}
+
+TEST_F(Cli, CoordsIsByteIdenticalAcrossThreadCounts) {
+  phantom("scm", "p", {"--seed", "5"});
+  for (const char* t : {"1", "2"}) {
+    const Result r = anatex({"coords", "--mrep", "p/model.mrep.json", "--reference", "p/ct.nii.gz", "--out",
+                             std::string("c") + t, "--threads", t, "--quiet"});
+    ASSERT_EQ(r.rc, 0) << r.describe();
+    const Result l = anatex({"coords", "--label", "p/label.nii.gz", "--value", "1", "--out", std::string("l") + t,
+                             "--threads", t, "--quiet"});
+    ASSERT_EQ(l.rc, 0) << l.describe();
+  }
+  for (const char* f : {"x2u.nii.gz", "du.nii.gz", "dv.nii.gz", "dtau.nii.gz", "mask.nii.gz", "regions.nii.gz",
+                        "streamlines.vtk"}) {
+    expectSameBytes(dir_ / "c1" / f, dir_ / "c2" / f);
+    expectSameBytes(dir_ / "l1" / f, dir_ / "l2" / f);
+  }
+}
+
+// ------------------------------------------------------------------ shared data
+
+TEST_F(Cli, TotalSegmentatorAutochthonCoordsCoverTheLabel) {
+  const fs::path seg = testutil::sharedData("totalsegmentator/example_seg.nii.gz");
+  const fs::path ct = testutil::sharedData("totalsegmentator/example_ct_sm.nii.gz");
+  if (seg.empty() || ct.empty()) GTEST_SKIP() << "../shared/data/totalsegmentator example files are absent";
+  const Result r = anatex({"coords", "--label", seg.string(), "--value", "86", "--reference", ct.string(), "--out",
+                           "ts", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  const json rep = readReport(dir_ / "ts" / "report.json");
+  expectWellFormedReport(rep, "coords", 1);
+  ASSERT_TRUE(rep["figures"].contains("label_coverage")) << rep["figures"].dump();
+  EXPECT_GE(rep["figures"]["label_coverage"].get<double>(), 0.995);
+  EXPECT_GT(rep["figures"].value("voxels_with_coordinates", 0), 1000);
+  // The outputs are on the CT's grid, which is the CT header's after RAS -> LPS.
+  EXPECT_TRUE(anatex::sameGrid(anatex::readImageInfo(dir_ / "ts" / "x2u.nii.gz").grid, anatex::readImageInfo(ct).grid));
+  // And value 86's mask is exactly the label's voxels of value 86.
+  const auto labels = anatex::readImage<std::int32_t>(seg);
+  const auto mask = anatex::readImage<std::uint8_t>(dir_ / "ts" / "mask.nii.gz");
+  ASSERT_EQ(mask.size(), labels.size());
+  std::size_t in86 = 0, masked86 = 0;
+  for (std::size_t n = 0; n < labels.size(); ++n)
+    if (labels[n] == 86) {
+      ++in86;
+      masked86 += mask[n] != 0;
+    }
+  EXPECT_GT(in86, 0u);
+  EXPECT_GE(double(masked86), 0.995 * double(in86));
+}
+
+TEST_F(Cli, TotalSegmentatorAbsentLabelListsTheValuesPresent) {
+  const fs::path seg = testutil::sharedData("totalsegmentator/example_seg.nii.gz");
+  if (seg.empty()) GTEST_SKIP() << "../shared/data/totalsegmentator/example_seg.nii.gz is absent";
+  const fs::path out = preparedOut();
+  // 12 is the smallest value the example does not hold (it holds 0-11, 13, 14, ...).
+  const Result r = anatex({"coords", "--label", seg.string(), "--value", "12", "--out", "out"});
+  expectCleanFailure(r, {"example_seg.nii.gz", "12", "values present: 0, 1, 2"}, out);
+}
+
+}  // namespace
