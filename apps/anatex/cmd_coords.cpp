@@ -59,13 +59,8 @@ void runCoords(CoordsArgs& a) {
     grid = target->grid;
   } else {
     if (!(a.spacing > 0)) fail("--spacing: must be > 0 mm (got {})", a.spacing);
-    TriMesh b = impliedBoundary(*model, 2, 4);
-    Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
-    for (const auto& v : b.vertices) {
-      lo = lo.cwiseMin(v);
-      hi = hi.cwiseMax(v);
-    }
-    grid = Grid::covering(lo - Vec3::Constant(a.margin), hi + Vec3::Constant(a.margin), a.spacing);
+    Box3 box = boundingBox(*model, a.margin);
+    grid = Grid::covering(box.lo, box.hi, a.spacing);
   }
   OutputDir out(a.common.out);
   Report report("coords");

@@ -291,4 +291,16 @@ TriMesh impliedBoundary(const MRep& m, int cellSubdivision, int foldSamples) {
   return mesh;
 }
 
+Box3 boundingBox(const MRep& m, double margin) {
+  TriMesh b = impliedBoundary(m, 2, 4);
+  Box3 box{Vec3::Constant(1e300), Vec3::Constant(-1e300)};
+  for (const auto& v : b.vertices) {
+    box.lo = box.lo.cwiseMin(v);
+    box.hi = box.hi.cwiseMax(v);
+  }
+  box.lo -= Vec3::Constant(margin);
+  box.hi += Vec3::Constant(margin);
+  return box;
+}
+
 }  // namespace anatex

@@ -185,12 +185,8 @@ Phantom makePhantom(const PhantomOptions& o, const Progress& progress) {
   Phantom P;
   P.model = phantomModel(o);
   P.model.validate(o.shape);
-  TriMesh b = impliedBoundary(P.model, 2, 4);
-  Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
-  for (const auto& v : b.vertices) {
-    lo = lo.cwiseMin(v);
-    hi = hi.cwiseMax(v);
-  }
+  const Box3 box = boundingBox(P.model);
+  const Vec3 &lo = box.lo, &hi = box.hi;
   Grid grid = Grid::covering(lo - Vec3::Constant(o.margin), hi + Vec3::Constant(o.margin), o.spacing);
   progress.update("phantom", 0.1);
   ScanResult sc = scanConvert(P.model, grid, {}, nullptr, {});

@@ -659,10 +659,10 @@ class Engine {
             int nP = 0, nQ = 0, tP[32], iP[32], bQ[32], iQ[32];
             for (int t = 0; t < N; ++t) {
               int cp = v[p] - (t - h);
-              if (o_.periodic) cp = (cp + n) % n;
+              if (o_.periodic) cp = ((cp % n) + n) % n;
               if (inPlaneRange(cp)) tP[nP] = t, iP[nP++] = cp / st();
               int cq = v[q] - (t - h);
-              if (o_.periodic) cq = (cq + n) % n;
+              if (o_.periodic) cq = ((cq % n) + n) % n;
               if (inPlaneRange(cq)) bQ[nQ] = t, iQ[nQ++] = cq / st();
             }
             const int h2 = (n + st() - 1) / st();

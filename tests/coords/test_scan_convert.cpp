@@ -186,13 +186,8 @@ TEST(ScanConvert, ThreadCountDoesNotChangeTheBytes) {
   o.shape = "mandible";
   o.spacing = 1.5;
   MRep m = phantomModel(o);
-  TriMesh b = impliedBoundary(m, 2, 4);
-  Vec3 lo = Vec3::Constant(1e9), hi = Vec3::Constant(-1e9);
-  for (const auto& v : b.vertices) {
-    lo = lo.cwiseMin(v);
-    hi = hi.cwiseMax(v);
-  }
-  Grid g = Grid::covering(lo, hi, 1.5);
+  Box3 box = boundingBox(m);
+  Grid g = Grid::covering(box.lo, box.hi, 1.5);
   setThreadCount(1);
   ScanResult one = scanConvert(m, g);
   setThreadCount(2);

@@ -7,7 +7,6 @@
 #include "anatex/coords/scan_convert.h"
 #include "anatex/core/parallel.h"
 #include "anatex/phantom/phantoms.h"
-#include "anatex/io/png_io.h"
 #include "anatex/render/cut.h"
 #include "anatex/render/raycast.h"
 #include "test_util.h"
@@ -89,7 +88,8 @@ double coherence(const Image2D& im, const std::vector<int>& at, int s, std::size
 }
 
 // The scm phantom with a procedural "fibre" texture: constant along du (a function of
-// (v, signed tau) only), dots across: cos(2 pi 3 v) * cos(2 pi 1.5 tau_signed).
+// (v, signed tau) only), dots across: cos(2 pi 4 v) * cos(2 pi 1.25 tau_signed), whose
+// blobs are about as wide as they are thick in the muscle's cross-section.
 struct ScmScene {
   Phantom phantom;
   CoordinateField field;
@@ -110,7 +110,7 @@ ScmScene& scmScene() {
       if (!c.field.mask[q]) continue;
       const Vec3f& x = c.field.x2u[q];
       double st = c.field.part[q] == PartSide1 ? -x[2] : x[2];
-      double f = std::cos(2 * M_PI * 3 * x[1]) * std::cos(2 * M_PI * 1.5 * st);
+      double f = std::cos(2 * M_PI * 4 * x[1]) * std::cos(2 * M_PI * 1.25 * st);
       c.tex[q] = {static_cast<std::uint8_t>(150 + 80 * f), static_cast<std::uint8_t>(50 + 30 * f),
                   static_cast<std::uint8_t>(50 + 30 * f)};
     }
@@ -252,9 +252,9 @@ TEST(Cut, AlongTheScmShowsStripesThroughItDoesNot) {
     Image2D im = renderCut(s.scene, o, at);
     std::size_t used = 0;
     coh[q] = coherence(im, at, 1, &used);
-    if (getenv("RDBG")) writePng(std::string(getenv("RDBG")) + (q == 0 ? "/along.png" : "/through.png"), im);
     EXPECT_GT(used, 300u) << (q == 0 ? "along" : "through");
   }
+  std::printf("structure-tensor coherence: along %.3f, through %.3f\n", coh[0], coh[1]);
   EXPECT_GT(coh[0], 0.6) << "along: stripes expected";
   EXPECT_LT(coh[1], 0.3) << "through: no preferred orientation expected";
   EXPECT_GT(coh[0], 2.5 * coh[1]);

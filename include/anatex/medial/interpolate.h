@@ -94,4 +94,10 @@ std::array<int, 2> latticeDensityFor(const MRep& m, double tipSpacing);
 // outward-facing triangles and the (u, v) of each tip; zero-area triangles are dropped.
 TriMesh impliedBoundary(const MRep& m, int cellSubdivision = 4, int foldSamples = 8);
 
+// The axis-aligned world box of the implied boundary, grown by `margin` mm on every side.
+struct Box3 {
+  Vec3 lo, hi;
+};
+Box3 boundingBox(const MRep& m, double margin = 0.0);
+
 }  // namespace anatex
