@@ -21,7 +21,7 @@ struct SynthCli {
   CommonOptions common;
   std::string exemplar, exemplarX, exemplarY, exemplarZ, feature;
   std::string axes = "xyz";
-  std::string search = "kcoherence", solver = "discrete";
+  std::string search = "kcoherence", solver = "best";
   std::vector<int> iterations;
   bool noHistogramTransfer = false;
   synth::SynthOptions o;
@@ -84,7 +84,7 @@ void run(SynthCli& a) {
   if (a.solver == "discrete") o.solver = synth::Solver::Discrete;
   else if (a.solver == "average") o.solver = synth::Solver::Average;
   else if (a.solver == "best") o.solver = synth::Solver::Best;
-  else fail("--solver must be discrete or average (got '{}')", a.solver);
+  else fail("--solver must be best, discrete or average (got '{}')", a.solver);
   o.axes = {false, false, false};
   for (char c : a.axes) {
     if (c < 'x' || c > 'z') fail("--axes takes letters x, y, z (got '{}')", a.axes);
@@ -221,7 +221,7 @@ void registerSynth(CLI::App& app) {
   sub->add_option("--ann-eps", a->o.annEps, "ANN relative error bound")->capture_default_str();
   sub->add_option("--coherence-k", a->o.coherenceK, "k-coherence set size")->capture_default_str();
   sub->add_option("--random-candidates", a->o.randomCandidates, "Random candidates per query")->capture_default_str();
-  sub->add_option("--solver", a->solver, "discrete or average")->capture_default_str();
+  sub->add_option("--solver", a->solver, "best, discrete or average")->capture_default_str();
   sub->add_option("--mode-steps", a->o.modeSteps, "Mean-shift steps of the discrete solver")->capture_default_str();
   sub->add_option("--mode-bandwidth", a->o.modeBandwidth, "Mean-shift bandwidth (x spread)")->capture_default_str();
   sub->add_option("--colour-histogram", a->o.colourHistogramWeight, "Colour histogram re-weighting lambda")

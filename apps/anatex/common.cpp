@@ -15,7 +15,7 @@ void addCommonOptions(CLI::App* sub, CommonOptions& o) {
   sub->add_option("--out", o.out, "Output folder (created if missing)")->required();
   sub->add_option("--seed", o.seed, "Random seed; the same seed gives the same bytes")->capture_default_str();
   sub->add_option("--threads", o.threads, "Worker threads (0: all cores)")->capture_default_str()
-      ->check(CLI::NonNegativeNumber);
+      ->check(CLI::Range(0, 1024));
   sub->add_flag("--quiet,-q", o.quiet, "No progress bar or messages");
 }
 

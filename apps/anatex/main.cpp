@@ -1,6 +1,7 @@
 // anatex: model-based solid texture synthesis for anatomic volume illustration.
 // Thin CLI over the library; see docs/ARCHITECTURE.md and `anatex --help`.
 #include <cstdio>
+#include <string>
 
 #include "anatex/core/error.h"
 #include "common.h"
@@ -17,7 +18,12 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    std::string msg = e.what();
+    for (char& c : msg)
+      if (c == '\n') c = ' ';
+    std::fprintf(stderr, "anatex: error: %s (see --help)\n", msg.c_str());
+    return 2;
   } catch (const anatex::Cancelled&) {
     std::fprintf(stderr, "anatex: cancelled\n");
     return 130;

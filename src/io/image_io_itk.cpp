@@ -1,6 +1,9 @@
 // The only translation unit that includes ITK's image IO (about 20 s to compile).
 #include <algorithm>
 #include <cstring>
+#include <fstream>
+
+#include <zlib.h>
 
 #include <itkGDCMImageIO.h>
 #include <itkGDCMSeriesFileNames.h>
@@ -70,13 +73,127 @@ void requireReadable(const fs::path& path) {
   if (!fs::exists(path, ec)) fail("{}: no such file", path.string());
 }
 
+// ITK's descriptions span several lines; keep messages to one.
+std::string oneLine(const std::string& text) {
+  std::string out;
+  bool space = false;
+  for (char c : text) {
+    if (c == '\n' || c == '\r' || c == '\t' || c == ' ') {
+      space = !out.empty();
+      continue;
+    }
+    if (space) out += ' ';
+    space = false;
+    out += c;
+  }
+  if (out.size() > 300) out = out.substr(0, 297) + "...";
+  return out;
+}
+
+// Bytes of voxel data a file holds after its header, or -1 when unknown. ITK's NIfTI
+// and MetaImage readers accept files cut short (they fill the rest or print to stdout),
+// so the readers check the data size themselves.
+long long niftiDataBytes(const fs::path& path, long long& voxOffset) {
+  std::string n = lowerName(path);
+  std::vector<unsigned char> head;
+  long long total = 0;
+  if (endsWith(n, ".nii.gz")) {
+    gzFile gz = gzopen(path.string().c_str(), "rb");
+    if (!gz) return -1;
+    std::vector<unsigned char> buf(1 << 16);
+    int got;
+    while ((got = gzread(gz, buf.data(), static_cast<unsigned>(buf.size()))) > 0) {
+      if (head.size() < 544) head.insert(head.end(), buf.begin(), buf.begin() + std::min<int>(got, 544));
+      total += got;
+    }
+    int err = 0;
+    gzerror(gz, &err);
+    bool bad = got < 0 || (err != Z_OK && err != Z_STREAM_END);
+    gzclose(gz);
+    if (bad) return -2;  // corrupt compressed stream
+  } else if (endsWith(n, ".nii")) {
+    std::ifstream f(path, std::ios::binary);
+    head.resize(544);
+    f.read(reinterpret_cast<char*>(head.data()), 544);
+    head.resize(static_cast<std::size_t>(f.gcount()));
+    std::error_code ec;
+    total = static_cast<long long>(fs::file_size(path, ec));
+  } else {
+    return -1;
+  }
+  if (head.size() < 348) return -1;
+  int sizeofHdr;
+  std::memcpy(&sizeofHdr, head.data(), 4);
+  if (sizeofHdr == 348) {
+    float vo;
+    std::memcpy(&vo, head.data() + 108, 4);
+    voxOffset = static_cast<long long>(vo);
+  } else if (sizeofHdr == 540 && head.size() >= 176) {
+    long long vo;
+    std::memcpy(&vo, head.data() + 168, 8);
+    voxOffset = vo;
+  } else {
+    return -1;  // byte-swapped or unusual: leave it to ITK
+  }
+  return total - voxOffset;
+}
+
+// Data bytes after the header of a .mha with LOCAL data (-1 when not applicable), and
+// the CompressedDataSize it declares (-1 when absent).
+long long mhaDataBytes(const fs::path& path, long long& compressedSize) {
+  compressedSize = -1;
+  if (!endsWith(lowerName(path), ".mha")) return -1;
+  std::ifstream f(path, std::ios::binary);
+  std::string line;
+  long long pos = 0;
+  while (std::getline(f, line)) {
+    pos += static_cast<long long>(line.size()) + 1;
+    auto eq = line.find('=');
+    std::string key = line.substr(0, line.find_first_of(" =")), value = eq == std::string::npos ? "" : line.substr(eq + 1);
+    value.erase(0, value.find_first_not_of(' '));
+    if (key == "CompressedDataSize") compressedSize = std::atoll(value.c_str());
+    if (key == "ElementDataFile") {
+      if (value.rfind("LOCAL", 0) != 0) return -1;
+      std::error_code ec;
+      return static_cast<long long>(fs::file_size(path, ec)) - pos;
+    }
+  }
+  return -1;
+}
+
 std::vector<std::string> dicomFiles(const fs::path& dir) {
   auto names = itk::GDCMSeriesFileNames::New();
   names->SetUseSeriesDetails(true);
   names->SetDirectory(dir.string());
   const auto& uids = names->GetSeriesUIDs();
   if (uids.empty()) fail("{}: folder holds no DICOM series", dir.string());
-  return names->GetFileNames(uids.front());
+  auto files = names->GetFileNames(uids.front());
+  // GDCM reads a slice whose pixel data is cut short without complaint (it pads the
+  // element to its declared length): check that each file holds the bytes its pixel
+  // data element (7FE0,0010) announces. Encapsulated (compressed) data is left to GDCM.
+  for (const auto& f : files) {
+    std::ifstream in(f, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    const std::string tag("\xE0\x7F\x10\x00", 4);
+    std::size_t p = bytes.rfind(tag);
+    if (p == std::string::npos) fail("{}: DICOM file {} has no pixel data", dir.string(), fs::path(f).filename().string());
+    std::uint32_t length = 0;
+    std::size_t dataStart;
+    std::string vr = bytes.substr(p + 4, 2);
+    if (vr == "OB" || vr == "OW") {
+      if (p + 12 > bytes.size()) fail("{}: DICOM file {} is cut short", dir.string(), fs::path(f).filename().string());
+      std::memcpy(&length, bytes.data() + p + 8, 4);
+      dataStart = p + 12;
+    } else {
+      if (p + 8 > bytes.size()) fail("{}: DICOM file {} is cut short", dir.string(), fs::path(f).filename().string());
+      std::memcpy(&length, bytes.data() + p + 4, 4);
+      dataStart = p + 8;
+    }
+    if (length != 0xFFFFFFFFu && dataStart + length > bytes.size())
+      fail("{}: DICOM file {} is cut short ({} of {} pixel bytes)", dir.string(), fs::path(f).filename().string(),
+           bytes.size() - dataStart, length);
+  }
+  return files;
 }
 
 template <class T>
@@ -118,7 +235,7 @@ ImageInfo readImageInfo(const fs::path& path) {
     io->SetFileName(file);
     io->ReadImageInformation();
   } catch (const itk::ExceptionObject& e) {
-    fail("{}: cannot read image header: {}", file, e.GetDescription());
+    fail("{}: cannot read image header: {}", file, oneLine(e.GetDescription()));
   }
   if (io->GetNumberOfDimensions() > 3) fail("{}: {}-D image, expected 3-D", file, io->GetNumberOfDimensions());
   ImageInfo info;
@@ -137,8 +254,24 @@ ImageInfo readImageInfo(const fs::path& path) {
     }
   }
   info.grid = g;
+  info.dataBytes = static_cast<long long>(io->GetImageSizeInBytes());
   return info;
 }
+
+namespace {
+// Throws when the file holds less voxel data than its header announces.
+void checkComplete(const fs::path& path, const ImageInfo& info) {
+  long long voxOffset = 0, compressed = -1;
+  long long have = niftiDataBytes(path, voxOffset);
+  if (have == -2) fail("{}: corrupt compressed data", path.string());
+  if (have >= 0 && have < info.dataBytes)
+    fail("{}: file is cut short: {} bytes of voxel data, the header announces {}", path.string(), have, info.dataBytes);
+  have = mhaDataBytes(path, compressed);
+  long long want = compressed >= 0 ? compressed : info.dataBytes;
+  if (have >= 0 && have < want)
+    fail("{}: file is cut short: {} bytes of voxel data, the header announces {}", path.string(), have, want);
+}
+}  // namespace
 
 template <class T>
 Volume<T> readImage(const fs::path& path) {
@@ -163,12 +296,13 @@ Volume<T> readImage(const fs::path& path) {
     ImageInfo info = readImageInfo(path);
     if (info.components != ItkPixel<T>::components)
       fail("{}: image has {} component(s) per voxel, expected {}", file, info.components, ItkPixel<T>::components);
+    checkComplete(path, info);
     auto reader = itk::ImageFileReader<ImageT>::New();
     reader->SetFileName(file);
     reader->Update();
     return copyOut<T>(reader->GetOutput());
   } catch (const itk::ExceptionObject& e) {
-    fail("{}: cannot read image: {}", file, e.GetDescription());
+    fail("{}: cannot read image: {}", file, oneLine(e.GetDescription()));
   }
 }
 
@@ -198,6 +332,11 @@ void writeImage(const fs::path& path, const Volume<T>& volume) {
   img->SetDirection(dir);
   img->Allocate();
   std::memcpy(img->GetBufferPointer(), volume.data.data(), volume.data.size() * sizeof(T));
+  {
+    std::error_code ec;
+    fs::path parent = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+    if (!fs::is_directory(parent, ec)) fail("{}: cannot write image: folder {} does not exist", file, parent.string());
+  }
   try {
     auto writer = itk::ImageFileWriter<ImageT>::New();
     writer->SetFileName(file);
@@ -205,8 +344,11 @@ void writeImage(const fs::path& path, const Volume<T>& volume) {
     writer->SetUseCompression(true);
     writer->Update();
   } catch (const itk::ExceptionObject& e) {
-    fail("{}: cannot write image: {}", file, e.GetDescription());
+    fail("{}: cannot write image: {}", file, oneLine(e.GetDescription()));
   }
+  // Some ITK writers (NIfTI) report a failed open on stderr only.
+  std::error_code ec;
+  if (!fs::exists(path, ec) || fs::file_size(path, ec) == 0) fail("{}: cannot write image", file);
 }
 
 #define ANATEX_IO_INSTANTIATE(T)                              \

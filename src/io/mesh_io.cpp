@@ -1,5 +1,6 @@
 #include "anatex/io/mesh_io.h"
 
+#include <charconv>
 #include <fstream>
 #include <sstream>
 
@@ -100,8 +101,12 @@ TriMesh readObj(const std::filesystem::path& path) {
       for (int k = 0; k < 3; ++k) {
         std::string tok;
         if (!(s >> tok)) fail("{}:{}: face with fewer than 3 vertices", path.string(), lineNo);
-        tri[k] = std::stoi(tok.substr(0, tok.find('/'))) - 1;
-        if (tri[k] < 0) fail("{}:{}: bad vertex index", path.string(), lineNo);
+        std::string idx = tok.substr(0, tok.find('/'));
+        int value = 0;
+        auto [end, ec] = std::from_chars(idx.data(), idx.data() + idx.size(), value);
+        if (ec != std::errc() || end != idx.data() + idx.size() || value < 1)
+          fail("{}:{}: bad vertex index '{}'", path.string(), lineNo, idx);
+        tri[k] = value - 1;
       }
       m.faces.push_back(tri);
     }

@@ -15,6 +15,7 @@ OutputDir::OutputDir(fs::path dir) : dir_(std::move(dir)) {
   std::error_code ec;
   if (fs::exists(dir_, ec) && !fs::is_directory(dir_, ec))
     fail("--out {}: exists and is not a folder", dir_.string());
+  created_ = !fs::exists(dir_, ec);
   fs::create_directories(dir_, ec);
   if (ec) fail("--out {}: cannot create folder ({})", dir_.string(), ec.message());
   staging_ = dir_ / (".anatex-staging-" + std::to_string(::getpid()));
@@ -25,6 +26,7 @@ OutputDir::OutputDir(fs::path dir) : dir_(std::move(dir)) {
   std::ofstream probe(staging_ / ".probe");
   if (!probe) {
     fs::remove_all(staging_, ec);
+    if (created_) fs::remove(dir_, ec);
     fail("--out {}: folder is not writable", dir_.string());
   }
   probe.close();
@@ -34,6 +36,7 @@ OutputDir::OutputDir(fs::path dir) : dir_(std::move(dir)) {
 OutputDir::~OutputDir() {
   std::error_code ec;
   fs::remove_all(staging_, ec);
+  if (!committed_ && created_ && fs::is_empty(dir_, ec)) fs::remove(dir_, ec);
 }
 
 fs::path OutputDir::path(const std::string& name) {

@@ -48,15 +48,17 @@ void fitCutToMask(CutOptions& o, const MaskVolume& mask, double marginMM) {
   const Grid& g = mask.grid;
   double ex = 0, ey = 0;
   bool any = false;
+  const double near = 0.87 * g.spacing.maxCoeff();
   for (std::size_t q = 0; q < mask.size(); ++q)
     if (mask[q]) {
       auto [i, j, k] = g.unlinear(q);
       Vec3 d = g.indexToWorld(i, j, k) - o.plane.point;
+      if (std::abs(d.dot(f.normal)) > near) continue;
       ex = std::max(ex, std::abs(d.dot(f.right)));
       ey = std::max(ey, std::abs(d.dot(f.up)));
       any = true;
     }
-  if (!any) fail("cut: fitting to an empty mask");
+  if (!any) fail("cut.plane: does not meet the structure to fit");
   double ps = o.pixelSize > 0 ? o.pixelSize : 0.5;
   o.width = std::clamp(static_cast<int>(std::ceil(2 * (ex + marginMM) / ps)) + 1, 1, 4096);
   o.height = std::clamp(static_cast<int>(std::ceil(2 * (ey + marginMM) / ps)) + 1, 1, 4096);

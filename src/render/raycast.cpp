@@ -61,6 +61,9 @@ void CutawayOptions::validate() const {
   if (!(stepSize >= 0) || !std::isfinite(stepSize)) fail("render.stepSize: must be >= 0 mm (got {})", stepSize);
   if (!(ambient >= 0 && ambient <= 1)) fail("render.ambient: must be in [0, 1] (got {})", ambient);
   if (!(diffuse >= 0 && diffuse <= 1)) fail("render.diffuse: must be in [0, 1] (got {})", diffuse);
+  if (!(ctFaceOpacity >= 0 && ctFaceOpacity <= 1))
+    fail("render.ctFaceOpacity: must be in [0, 1] (got {})", ctFaceOpacity);
+  ctFaceWindow.validate("render.ctFaceWindow");
 }
 
 // ------------------------------------------------------------------ camera
@@ -253,13 +256,6 @@ struct Occupancy {
   std::vector<std::uint8_t> ctVisible;      // per cell
   std::vector<std::uint32_t> structureBits; // per cell: bit s = structure s may be there (s < 32; later ones: bit 31)
   std::size_t linear(int i, int j, int k) const { return (static_cast<std::size_t>(k) * n[1] + j) * n[0] + i; }
-  bool cellOf(const Vec3& p, int c[3]) const {
-    for (int a = 0; a < 3; ++a) {
-      c[a] = static_cast<int>(std::floor((p[a] - origin[a]) / cell));
-      if (c[a] < 0 || c[a] >= n[a]) return false;
-    }
-    return true;
-  }
   // Calls f(linear cell) for every cell that the world box b overlaps.
   template <class F>
   void forCells(const Box& b, F&& f) const {
@@ -321,7 +317,7 @@ Prepared prepare(const RenderScene& scene, const CutawayOptions& o) {
   if (scene.ct) minSpacing = scene.ct->grid.spacing.minCoeff();
   else
     for (const auto& s : scene.structures) minSpacing = std::min(minSpacing, s.mask->grid.spacing.minCoeff());
-  P.step = o.stepSize > 0 ? o.stepSize : 0.5 * minSpacing;
+  P.step = o.stepSize > 0 ? o.stepSize : minSpacing;
   P.lut = makeLut(o.transfer, P.step);
   if (scene.ct) P.ctMap = render::GridMap(scene.ct->grid);
   for (const auto& s : scene.structures) {
@@ -487,11 +483,20 @@ class Tracer {
     double prevT = seg.t0;
     bool first = true;
     const std::int64_t kmax = static_cast<std::int64_t>(std::floor((seg.t1 - seg.t0) / step));
+    // the ray in the occupancy cells' and the CT's index spaces (affine in t)
+    const Vec3 co = (o - occ.origin) / occ.cell, cd = d / occ.cell;
+    const Vec3 ctO = scene_.ct ? P_.ctMap.point(o) : Vec3::Zero();
+    const Vec3 ctD = scene_.ct ? P_.ctMap.vector(d) : Vec3::Zero();
     for (std::int64_t k = 0; k <= kmax;) {
       double t = seg.t0 + static_cast<double>(k) * step;
       Vec3 p = o + t * d;
       int c[3];
-      if (!occ.cellOf(p, c)) {
+      bool inGrid = true;
+      for (int a = 0; a < 3; ++a) {
+        c[a] = static_cast<int>(std::floor(co[a] + t * cd[a]));
+        inGrid = inGrid && c[a] >= 0 && c[a] < occ.n[a];
+      }
+      if (!inGrid) {
         // only at the box's faces (rounding): treat as empty
         prevT = t;
         ++k;
@@ -541,9 +546,17 @@ class Tracer {
         }
       }
       if (scene_.ct && occ.ctVisible[cl]) {
-        Vec3 ip = P_.ctMap.point(p);
+        Vec3 ip = ctO + t * ctD;
         if (render::inDomain(scene_.ct->grid, ip)) {
-          int li = P_.lut.index(render::trilinear(*scene_.ct, ip));
+          double hu = render::trilinear(*scene_.ct, ip);
+          int li = P_.lut.index(hu);
+          if (first && seg.entryPlane >= 0 && opt_.ctFaceOpacity > 0 && P_.lut.a[li] > 0) {
+            // the CT's cut face: a windowed gray slice
+            double g = 255.0 * opt_.ctFaceWindow.gray(hu), a = opt_.ctFaceOpacity, T = 1 - alpha;
+            for (int q = 0; q < 3; ++q) acc[q] += T * a * g;
+            alpha += T * a;
+            if (alpha >= 0.995) return true;
+          }
           double a = P_.lut.a[li];
           if (a > 0) {
             double T = 1 - alpha;

@@ -186,3 +186,14 @@ Image2D coordinatePreview(const CoordinateField& F, const MaskVolume& regions) {
 }
 
 }  // namespace anatex
+
+namespace anatex {
+Image2D magnify(const Image2D& img, int factor) {
+  if (factor < 1) fail("magnify: factor must be >= 1 (got {})", factor);
+  Image2D out(img.width * factor, img.height * factor, img.channels);
+  for (int y = 0; y < out.height; ++y)
+    for (int x = 0; x < out.width; ++x)
+      for (int c = 0; c < img.channels; ++c) out.at(x, y, c) = img.at(x / factor, y / factor, c);
+  return out;
+}
+}  // namespace anatex

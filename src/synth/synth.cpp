@@ -690,6 +690,13 @@ class Engine {
           for (int ch = 0; ch < C; ++ch) dst[ch] = old[ch];
           continue;
         }
+        if (o_.solver == Solver::Best) {  // copy the best re-weighted proposal (first on ties)
+          int bestI = 0;
+          for (int i = 1; i < m; ++i)
+            if (wts[i] > wts[bestI]) bestI = i;
+          for (int ch = 0; ch < C; ++ch) dst[ch] = vals[static_cast<std::size_t>(bestI) * C + ch];
+          continue;
+        }
         double wsum = 0;
         std::fill(mean.begin(), mean.end(), 0.0);
         for (int i = 0; i < m; ++i) {
@@ -697,12 +704,7 @@ class Engine {
           for (int ch = 0; ch < C; ++ch) mean[ch] += double(wts[i]) * vals[static_cast<std::size_t>(i) * C + ch];
         }
         for (int ch = 0; ch < C; ++ch) mean[ch] /= wsum;
-        if (o_.solver == Solver::Best) {
-          int bestI = 0;
-          for (int i = 1; i < m; ++i)
-            if (wts[i] > wts[bestI]) bestI = i;
-          for (int ch = 0; ch < C; ++ch) dst[ch] = vals[static_cast<std::size_t>(bestI) * C + ch];
-        } else if (o_.solver == Solver::Average) {
+        if (o_.solver == Solver::Average) {
           for (int ch = 0; ch < C; ++ch) dst[ch] = static_cast<float>(mean[ch]);
         } else {
           // Mode seeking: a few mean-shift steps from the weighted mean with a Cauchy

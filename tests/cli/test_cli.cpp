@@ -26,10 +26,6 @@
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// Known-bug tests are skipped unless ANATEX_TEST_KNOWN_BUGS is set, so the suite stays
-// green until the fix lands; run them with ANATEX_TEST_KNOWN_BUGS=1 to check a fix.
-#define SKIP_KNOWN_BUG(what) \
-  if (!std::getenv("ANATEX_TEST_KNOWN_BUGS")) GTEST_SKIP() << "BUG (known, see report): " << what
 
 namespace {
 
@@ -314,12 +310,11 @@ TEST_F(Cli, MissingOrCorruptLabelFileFailsCleanly) {
   expectCleanFailure(anatex({"coords", "--label", "empty.nrrd", "--value", "1", "--out", "out"}), {"empty.nrrd"}, out);
 }
 
-// BUG: a label map cut short (.nii.gz truncated in its voxel data) is read without an
-// error by src/io/image_io_itk.cpp (see tests/io TempFolder.NiftiGzCutInTheDataNamesTheFile
+// Regression (fixed): a label map cut short (.nii.gz truncated in its voxel data) is read without an
+// error by src/io/image_io_itk.cpp (see tests/io ImageIo.NiftiGzCutInTheDataNamesTheFile
 // for the cause and the fix), so `coords` succeeds on the surviving part of the label:
 // the ellipsoid's 7788 label voxels come out as ~2234 voxels with coordinates, exit 0.
 TEST_F(Cli, TruncatedLabelFailsCleanly) {
-  SKIP_KNOWN_BUG("a truncated label .nii.gz is read silently and coords succeeds");
   const fs::path p = phantom("ellipsoid", "p");
   const std::string bytes = readText(p / "label.nii.gz");
   writeText(dir_ / "cut.nii.gz", bytes.substr(0, bytes.size() / 2));
@@ -412,12 +407,11 @@ TEST_F(Cli, MissingReferenceFailsCleanly) {
   expectCleanFailure(q, {"empty.nii.gz"}, out);
 }
 
-// BUG: a corrupt NRRD header makes ITK throw a 7-line description ("[nrrd] nrrdLoad:
+// Regression (fixed): a corrupt NRRD header makes ITK throw a 7-line description ("[nrrd] nrrdLoad:
 // trouble reading ..."), which src/io/image_io_itk.cpp:121 pastes into the message, so the
-// CLI prints 7 lines. Cause and fix as in tests/io TempFolder.TruncatedNrrdErrorIsOneLine
+// CLI prints 7 lines. Cause and fix as in tests/io ImageIo.TruncatedNrrdErrorIsOneLine
 // (flatten e.GetDescription() to one line).
 TEST_F(Cli, CorruptNrrdReferenceFailsWithOneLine) {
-  SKIP_KNOWN_BUG("ITK's multi-line NRRD description reaches stderr");
   phantom("scm", "a");
   const fs::path out = preparedOut();
   writeText(dir_ / "junk.nrrd", "NRRD0004\nthis is not a header\n");
@@ -460,7 +454,7 @@ TEST_F(Cli, FailedRunLeavesAnEarlierResultInPlace) {
   EXPECT_EQ(readText(dir_ / "out" / "report.json"), report);
 }
 
-// BUG: command-line parse errors (an unknown phantom shape, --threads -1, an unknown
+// Regression (fixed): command-line parse errors (an unknown phantom shape, --threads -1, an unknown
 // flag) are printed by CLI11's app.exit(): two lines ("... Run with --help for more
 // information."), without the "anatex: error:" prefix, exit 105/109, and --threads -1
 // prints the range "0.000000 to 1797693134862315708...000.000000". Fix in
@@ -470,7 +464,6 @@ TEST_F(Cli, FailedRunLeavesAnEarlierResultInPlace) {
 // (addCommonOptions) replace CLI::NonNegativeNumber by CLI::Range(0, 1024) or a lambda
 // check with a short message.
 TEST_F(Cli, ParseErrorsAreOneAnatexErrorLine) {
-  SKIP_KNOWN_BUG("CLI11 parse errors are two lines without the anatex: error: prefix");
   const fs::path out = preparedOut();
   expectCleanFailure(anatex({"phantom", "cube", "--out", "out"}), {"cube"}, out);
   expectCleanFailure(anatex({"phantom", "scm", "--out", "out", "--threads", "-1"}), {"--threads"}, out);

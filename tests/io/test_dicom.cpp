@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -20,10 +21,6 @@
 namespace fs = std::filesystem;
 using namespace anatex;
 
-// Known-bug tests are skipped unless ANATEX_TEST_KNOWN_BUGS is set, so the suite stays
-// green until the fix lands; run them with ANATEX_TEST_KNOWN_BUGS=1 to check a fix.
-#define SKIP_KNOWN_BUG(what) \
-  if (!std::getenv("ANATEX_TEST_KNOWN_BUGS")) GTEST_SKIP() << "BUG (known, see report): " << what
 
 namespace {
 
@@ -80,7 +77,7 @@ struct Series {
 
 Series makeSeries() {
   Series s;
-  const double a = 30.0 * M_PI / 180.0;
+  const double a = 30.0 * std::numbers::pi / 180.0;
   s.rowDir = Vec3(std::cos(a), std::sin(a), 0);
   s.colDir = Vec3(-std::sin(a), std::cos(a), 0);
   s.normal = s.rowDir.cross(s.colDir);
@@ -194,7 +191,7 @@ TEST_F(Dicom, ColourRequestOfASeriesFailsNamingTheFolder) {
   }
 }
 
-// BUG: a slice whose pixel data is cut short (the element says 60 bytes, 30 follow) is
+// Regression (fixed): a slice whose pixel data is cut short (the element says 60 bytes, 30 follow) is
 // read without an error through ITK's GDCMImageIO, and the volume comes back with the
 // missing voxels made up. Fix in src/io/image_io_itk.cpp readImage (DICOM branch, line
 // ~150): for each file of the series, check that the file size covers the pixel data
@@ -202,7 +199,6 @@ TEST_F(Dicom, ColourRequestOfASeriesFailsNamingTheFolder) {
 // e.g. with gdcm::Reader + gdcm::ImageReader's GetBufferLength against the bytes
 // present, and fail("{}: {}: pixel data is truncated", folder, file) otherwise.
 TEST_F(Dicom, CorruptSliceNamesTheFolder) {
-  SKIP_KNOWN_BUG("a DICOM slice with truncated pixel data reads without an error");
   const Series s = makeSeries();
   const fs::path series = dir_ / "series";
   writeSeries(series, s);

@@ -21,10 +21,6 @@
 namespace fs = std::filesystem;
 using namespace anatex;
 
-// Known-bug tests are skipped unless ANATEX_TEST_KNOWN_BUGS is set, so the suite stays
-// green until the fix lands; run them with ANATEX_TEST_KNOWN_BUGS=1 to check a fix.
-#define SKIP_KNOWN_BUG(what) \
-  if (!std::getenv("ANATEX_TEST_KNOWN_BUGS")) GTEST_SKIP() << "BUG (known, see report): " << what
 
 namespace {
 
@@ -185,13 +181,12 @@ TEST_F(Files, MalformedObjNamesTheFileAndLine) {
   expectError([&] { readObj(dir_ / "missing.obj"); }, (dir_ / "missing.obj").string());
 }
 
-// BUG: src/io/mesh_io.cpp readObj (line 103) parses face indices with std::stoi, which
+// Regression (fixed): src/io/mesh_io.cpp readObj (line 103) parses face indices with std::stoi, which
 // throws std::invalid_argument("stoi") / std::out_of_range for "f one 2 3" or a huge
 // index: not an anatex::Error, no file name (the CLI would print "internal error: stoi").
 // Fix: parse with std::from_chars on tok.substr(0, tok.find('/')) and
 // fail("{}:{}: bad vertex index", path.string(), lineNo) when it does not consume a number.
 TEST_F(Files, ObjFaceWithAWordForAnIndexNamesTheFile) {
-  SKIP_KNOWN_BUG("readObj lets std::stoi's exception escape");
   writeText(dir_ / "word.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf one 2 3\n");
   expectError([&] { readObj(dir_ / "word.obj"); }, (dir_ / "word.obj").string());
 }

@@ -23,10 +23,6 @@
 namespace fs = std::filesystem;
 using namespace anatex;
 
-// Known-bug tests are skipped unless ANATEX_TEST_KNOWN_BUGS is set, so the suite stays
-// green until the fix lands; run them with ANATEX_TEST_KNOWN_BUGS=1 to check a fix.
-#define SKIP_KNOWN_BUG(what) \
-  if (!std::getenv("ANATEX_TEST_KNOWN_BUGS")) GTEST_SKIP() << "BUG (known, see report): " << what
 
 namespace {
 
@@ -179,7 +175,7 @@ void writeNiftiByHand(const fs::path& p, int nx, int ny, int nz, const float sro
   writeBytes(p, hdr + data);
 }
 
-class TempFolder : public ::testing::Test {
+class ImageIo : public ::testing::Test {
  protected:
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
@@ -197,7 +193,7 @@ class TempFolder : public ::testing::Test {
 // ------------------------------------------------------------------ round trips
 
 template <class T>
-class ImageRoundTrip : public TempFolder {};
+class ImageRoundTrip : public ImageIo {};
 using VoxelTypes = ::testing::Types<std::uint8_t, std::int16_t, std::int32_t, float, Vec3f, RGB8, RGBA8>;
 TYPED_TEST_SUITE(ImageRoundTrip, VoxelTypes);
 
@@ -221,7 +217,7 @@ TYPED_TEST(ImageRoundTrip, PixelsAndRotatedAnisotropicGeometrySurviveEveryFormat
   }
 }
 
-TEST_F(TempFolder, Vec3fIsWrittenAsAVectorImage) {
+TEST_F(ImageIo, Vec3fIsWrittenAsAVectorImage) {
   const auto v = sampleVolume<Vec3f>();
   writeImage(dir_ / "f.nii.gz", v);
   const NiftiHeader h = readNiftiHeader(dir_ / "f.nii.gz");
@@ -239,7 +235,7 @@ TEST_F(TempFolder, Vec3fIsWrittenAsAVectorImage) {
   EXPECT_NE(kindsLine.find("vector"), std::string::npos) << kindsLine;
 }
 
-TEST_F(TempFolder, ColourVolumesAreWrittenAsColourAndReadBackAsSuch) {
+TEST_F(ImageIo, ColourVolumesAreWrittenAsColourAndReadBackAsSuch) {
   writeImage(dir_ / "rgb.nii.gz", sampleVolume<RGB8>());
   writeImage(dir_ / "rgba.nii.gz", sampleVolume<RGBA8>());
   EXPECT_EQ(readNiftiHeader(dir_ / "rgb.nii.gz").datatype, 128) << "DT_RGB24";
@@ -257,7 +253,7 @@ TEST_F(TempFolder, ColourVolumesAreWrittenAsColourAndReadBackAsSuch) {
   expectError([&] { readImage<RGBA8>(dir_ / "rgb.nrrd"); }, (dir_ / "rgb.nrrd").string());
 }
 
-TEST_F(TempFolder, ReadingAScalarFileAsColourOrVectorFailsNamingTheFile) {
+TEST_F(ImageIo, ReadingAScalarFileAsColourOrVectorFailsNamingTheFile) {
   const fs::path p = dir_ / "scalar.nii.gz";
   writeImage(p, sampleVolume<std::int16_t>());
   std::string msg = expectError([&] { readImage<RGB8>(p); }, p.string());
@@ -269,7 +265,7 @@ TEST_F(TempFolder, ReadingAScalarFileAsColourOrVectorFailsNamingTheFile) {
   expectError([&] { readImage<float>(dir_ / "vec.mha"); }, (dir_ / "vec.mha").string());
 }
 
-TEST_F(TempFolder, ScalarFilesAreConvertedToTheRequestedType) {
+TEST_F(ImageIo, ScalarFilesAreConvertedToTheRequestedType) {
   const auto v = sampleVolume<std::int16_t>();
   writeImage(dir_ / "s.nrrd", v);
   const auto f = readImage<float>(dir_ / "s.nrrd");
@@ -282,7 +278,7 @@ TEST_F(TempFolder, ScalarFilesAreConvertedToTheRequestedType) {
   EXPECT_EQ(readImageInfo(dir_ / "s.nrrd").componentType, "short");
 }
 
-TEST_F(TempFolder, WritingAVolumeWhoseDataDoesNotFitItsGridFails) {
+TEST_F(ImageIo, WritingAVolumeWhoseDataDoesNotFitItsGridFails) {
   Volume<float> v(rotatedGrid());
   v.data.pop_back();
   expectError([&] { writeImage(dir_ / "bad.nii.gz", v); }, (dir_ / "bad.nii.gz").string());
@@ -302,7 +298,7 @@ TEST(ImagePaths, IsVolumePathKnowsTheEndings) {
 
 // ------------------------------------------------------------------ RAS <-> LPS
 
-TEST_F(TempFolder, HandWrittenRasSformReadsBackAsLps) {
+TEST_F(ImageIo, HandWrittenRasSformReadsBackAsLps) {
   // RAS origin (-47.5, -47.5, -47.5), unit voxels along +R, +A, +S.
   const float srow[3][4] = {{1, 0, 0, -47.5f}, {0, 1, 0, -47.5f}, {0, 0, 1, -47.5f}};
   std::vector<float> vox(4 * 3 * 2);
@@ -327,7 +323,7 @@ TEST_F(TempFolder, HandWrittenRasSformReadsBackAsLps) {
   EXPECT_TRUE(sameGrid(info, v.grid)) << info.toString() << " vs " << v.grid.toString();
 }
 
-TEST_F(TempFolder, LpsVolumeIsWrittenWithARasSform) {
+TEST_F(ImageIo, LpsVolumeIsWrittenWithARasSform) {
   // The LPS grid of the hand-written file above, written by anatex: the sform must be RAS.
   Volume<std::uint8_t> v(Grid{});
   v.grid.size = {4, 3, 2};
@@ -382,14 +378,14 @@ TEST(TotalSegmentator, CtGeometryMatchesItsHeaderAfterTheRasToLpsFlip) {
 
 // ------------------------------------------------------------------ bad files
 
-TEST_F(TempFolder, MissingFileNamesTheFile) {
+TEST_F(ImageIo, MissingFileNamesTheFile) {
   const fs::path p = dir_ / "nowhere.nii.gz";
   std::string msg = expectError([&] { readImage<float>(p); }, p.string());
   EXPECT_NE(msg.find("no such file"), std::string::npos) << msg;
   expectError([&] { readImageInfo(p); }, p.string());
 }
 
-TEST_F(TempFolder, EmptyFileNamesTheFile) {
+TEST_F(ImageIo, EmptyFileNamesTheFile) {
   for (const char* name : {"empty.nii.gz", "empty.nii", "empty.nrrd", "empty.mha"}) {
     const fs::path p = dir_ / name;
     writeBytes(p, "");
@@ -398,7 +394,7 @@ TEST_F(TempFolder, EmptyFileNamesTheFile) {
   }
 }
 
-TEST_F(TempFolder, RandomBytesNamedLikeAnImageNameTheFile) {
+TEST_F(ImageIo, RandomBytesNamedLikeAnImageNameTheFile) {
   std::mt19937 rng(3);
   std::string junk(4096, '\0');
   for (char& c : junk) c = static_cast<char>(rng() & 0xff);
@@ -436,7 +432,7 @@ void expectCorruptReadFails(const fs::path& p, const Volume<T>& original) {
   }
 }
 
-TEST_F(TempFolder, NiftiGzCutInsideTheHeaderNamesTheFile) {
+TEST_F(ImageIo, NiftiGzCutInsideTheHeaderNamesTheFile) {
   writeImage(dir_ / "good.nii.gz", noiseVolume());
   const std::string bytes = readBytes(dir_ / "good.nii.gz");
   for (std::size_t keep : {std::size_t(10), std::size_t(60)}) {
@@ -447,13 +443,12 @@ TEST_F(TempFolder, NiftiGzCutInsideTheHeaderNamesTheFile) {
   }
 }
 
-// BUG: as NiftiGzCutInTheDataNamesTheFile below, for an uncompressed .nii: a file cut in
+// Regression (fixed): as NiftiGzCutInTheDataNamesTheFile below, for an uncompressed .nii: a file cut in
 // the voxel data reads without an error (half the voxels come back as zeros). Fix in
 // src/io/image_io_itk.cpp readImage: for .nii, fail when
 // fs::file_size(path) < vox_offset + voxels * components * bytes per component
 // (ImageIOBase::GetImageSizeInBytes() after ReadImageInformation gives the latter).
-TEST_F(TempFolder, UncompressedNiftiCutInTheDataNamesTheFile) {
-  SKIP_KNOWN_BUG("a truncated .nii reads without an error");
+TEST_F(ImageIo, UncompressedNiftiCutInTheDataNamesTheFile) {
   const auto v = noiseVolume();
   writeImage(dir_ / "good.nii", v);
   const std::string bytes = readBytes(dir_ / "good.nii");
@@ -462,14 +457,13 @@ TEST_F(TempFolder, UncompressedNiftiCutInTheDataNamesTheFile) {
   expectCorruptReadFails(cut, v);
 }
 
-// BUG: ITK's NIfTI reader reads a .nii.gz whose compressed data is cut short without an
+// Regression (fixed): ITK's NIfTI reader reads a .nii.gz whose compressed data is cut short without an
 // error (the missing voxels come back as garbage/zeros). Fix in src/io/image_io_itk.cpp
 // readImage (before reader->Update(), line ~166): for names ending .gz, inflate the file
 // with zlib (gzread to EOF, then gzclose_r / gzerror must report Z_OK and the inflated
 // size must be >= vox_offset + voxels * bytes per voxel), else fail("{}: cannot read
 // image: file is truncated or corrupt", file).
-TEST_F(TempFolder, NiftiGzCutInTheDataNamesTheFile) {
-  SKIP_KNOWN_BUG("a truncated .nii.gz reads without an error");
+TEST_F(ImageIo, NiftiGzCutInTheDataNamesTheFile) {
   const auto v = noiseVolume();
   writeImage(dir_ / "good.nii.gz", v);
   const std::string bytes = readBytes(dir_ / "good.nii.gz");
@@ -479,13 +473,12 @@ TEST_F(TempFolder, NiftiGzCutInTheDataNamesTheFile) {
   expectCorruptReadFails(cut, v);
 }
 
-// BUG: ITK's exception descriptions span several lines (the NRRD reader's "[nrrd] ..."
+// Regression (fixed): ITK's exception descriptions span several lines (the NRRD reader's "[nrrd] ..."
 // trace, the writer's list of IO classes tried), and image_io_itk.cpp pastes them into
 // the anatex::Error message as they are (lines 121, 171, 208), so the CLI prints a
 // multi-line error. Fix: pass e.GetDescription() through a helper that replaces each run
 // of '\n' / whitespace with one space (or keeps only the last non-empty line).
-TEST_F(TempFolder, TruncatedNrrdErrorIsOneLine) {
-  SKIP_KNOWN_BUG("ITK's multi-line description is copied into the message");
+TEST_F(ImageIo, TruncatedNrrdErrorIsOneLine) {
   const auto v = sampleVolume<float>();
   const fs::path p = dir_ / "t.nrrd";
   writeImage(p, v);
@@ -494,13 +487,12 @@ TEST_F(TempFolder, TruncatedNrrdErrorIsOneLine) {
   expectCorruptReadFails(p, v);
 }
 
-// BUG: ITK's MetaImage reader prints "M_ReadElementsData: data not read completely" /
+// Regression (fixed): ITK's MetaImage reader prints "M_ReadElementsData: data not read completely" /
 // "Uncompress failed" on stdout but returns a volume: a truncated .mha reads without an
 // error. Fix in src/io/image_io_itk.cpp readImage: for .mha/.mhd compare the bytes after
 // the header with CompressedDataSize (compressed) or voxels * bytes per voxel (raw), or
 // route MetaImage reads through MetaImage::Read directly and fail when it returns false.
-TEST_F(TempFolder, TruncatedMhaNamesTheFile) {
-  SKIP_KNOWN_BUG("a truncated .mha reads without an error");
+TEST_F(ImageIo, TruncatedMhaNamesTheFile) {
   const auto v = sampleVolume<float>();
   const fs::path p = dir_ / "t.mha";
   writeImage(p, v);
@@ -509,7 +501,7 @@ TEST_F(TempFolder, TruncatedMhaNamesTheFile) {
   expectCorruptReadFails(p, v);
 }
 
-TEST_F(TempFolder, UnknownExtensionNamesTheFile) {
+TEST_F(ImageIo, UnknownExtensionNamesTheFile) {
   // A perfectly good NIfTI under a name no reader claims.
   writeImage(dir_ / "ok.nii", sampleVolume<float>());
   const fs::path p = dir_ / "volume.xyz";
@@ -527,27 +519,25 @@ TEST_F(TempFolder, UnknownExtensionNamesTheFile) {
   EXPECT_FALSE(fs::exists(w));
 }
 
-// BUG: same multi-line ITK description as TruncatedNrrdErrorIsOneLine (line 208).
-TEST_F(TempFolder, WritingAnUnknownExtensionErrorIsOneLine) {
-  SKIP_KNOWN_BUG("ITK's multi-line description is copied into the message");
+// Regression (fixed): same multi-line ITK description as TruncatedNrrdErrorIsOneLine (line 208).
+TEST_F(ImageIo, WritingAnUnknownExtensionErrorIsOneLine) {
   const fs::path w = dir_ / "out.xyz";
   expectError([&] { writeImage(w, sampleVolume<float>()); }, w.string());
 }
 
-// BUG: ITK's NIfTI writer prints "** ERROR (nifti_image_write_hdr_img2): cannot open
+// Regression (fixed): ITK's NIfTI writer prints "** ERROR (nifti_image_write_hdr_img2): cannot open
 // output file" and returns normally: writeImage into a missing folder (or any place it
 // cannot write) "succeeds" and writes nothing. Fix in src/io/image_io_itk.cpp writeImage:
 // before the writer runs, fail("{}: cannot write image: folder {} does not exist", ...)
 // when !fs::is_directory(path.parent_path()); and after writer->Update() (line 206)
 // fail("{}: cannot write image: nothing was written", file) when the file is missing or
 // empty.
-TEST_F(TempFolder, WritingIntoAMissingFolderNamesTheFile) {
-  SKIP_KNOWN_BUG("writeImage to a .nii.gz in a missing folder returns without an error");
+TEST_F(ImageIo, WritingIntoAMissingFolderNamesTheFile) {
   const fs::path p = dir_ / "no" / "such" / "folder" / "v.nii.gz";
   expectError([&] { writeImage(p, sampleVolume<float>()); }, p.string());
 }
 
-TEST_F(TempFolder, WritingNrrdOrMhaIntoAMissingFolderNamesTheFile) {
+TEST_F(ImageIo, WritingNrrdOrMhaIntoAMissingFolderNamesTheFile) {
   for (const char* name : {"v.nrrd", "v.mha"}) {
     const fs::path p = dir_ / "no" / "such" / "folder" / name;
     try {
@@ -559,7 +549,7 @@ TEST_F(TempFolder, WritingNrrdOrMhaIntoAMissingFolderNamesTheFile) {
   }
 }
 
-TEST_F(TempFolder, FolderWithoutDicomNamesTheFolder) {
+TEST_F(ImageIo, FolderWithoutDicomNamesTheFolder) {
   const fs::path d = dir_ / "notdicom";
   fs::create_directories(d);
   writeBytes(d / "readme.txt", "hello");

@@ -362,6 +362,17 @@ TEST(Cutaway, CameraConventions) {
   cameraRay(f, o.width, o.height, 10, 0, ro, rd);
   cameraRay(f, o.width, o.height, 10, o.height - 1, ro2, rd2);
   EXPECT_GT(ro[2], ro2[2]);
+  // perspective: rays from one eye, the centre ray along forward, corners diverge
+  o.camera.fieldOfViewDeg = 40;
+  o.width = o.height = 9;
+  f = cameraFrame(s.scene, o);
+  cameraRay(f, o.width, o.height, 4, 4, ro, rd);
+  EXPECT_NEAR(rd.dot(f.forward), 1, 1e-12);
+  cameraRay(f, o.width, o.height, 0, 4, ro2, rd2);
+  EXPECT_NEAR((ro2 - ro).norm(), 0, 1e-9);
+  EXPECT_NEAR(std::acos(rd2.dot(f.forward)) * 180 / M_PI, std::atan(std::tan(M_PI / 9) / o.camera.zoom * 8 / 9) * 180 / M_PI,
+              1e-6);
+  EXPECT_LT(rd2.dot(f.right), 0);  // column 0 looks to the left
 }
 
 TEST(Cutaway, ClipPlaneShowsTheCutFaceTextureAndRemovesWhatIsInFront) {
@@ -463,6 +474,18 @@ TEST(Cutaway, ClipPlanesClipTheCtToo) {
   o.clipPlanes[0] = {Vec3(15.5, 15.5, 15.5), Vec3(0, 1, 0)};
   Image2D keep = renderCutaway(scene, o);
   EXPECT_EQ(keep.pixels, open.pixels);
+  // The CT's cut face as a windowed gray slice: a plane through the bone block.
+  o.clipPlanes[0] = {Vec3(15.5, 5.2, 15.5), Vec3(0, -1, 0)};
+  o.ctFaceOpacity = 1;
+  o.ctFaceWindow = {2000, 400};  // 1300 HU -> gray (1300 + 600) / 2000 = 0.95
+  Image2D face = renderCutaway(scene, o);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(face.at(24, 24, c), 0.95 * 255, 0.51);  // on the bone's cut face
+    EXPECT_EQ(face.at(1, 1, c), o.background[c]);       // air: nothing drawn
+  }
+  o.ctFaceOpacity = 0;
+  Image2D noFace = renderCutaway(scene, o);
+  EXPECT_NE(noFace.at(24, 24, 0), face.at(24, 24, 0));
 }
 
 TEST(Cutaway, SameImageWithOneAndTwoThreadsAndProgressReported) {
@@ -588,6 +611,12 @@ TEST(Cutaway, BadOptionsNameTheField) {
   o = {};
   o.ambient = 2;
   expectField(o, "render.ambient");
+  o = {};
+  o.ctFaceOpacity = -0.1;
+  expectField(o, "render.ctFaceOpacity");
+  o = {};
+  o.ctFaceWindow.width = 0;
+  expectField(o, "render.ctFaceWindow.width");
   RenderScene empty;
   try {
     renderCutaway(empty, CutawayOptions{});

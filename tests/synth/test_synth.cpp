@@ -368,7 +368,8 @@ TEST(SynthGuidance, TransitionValuesRestrictCandidates) {
     for (int x = 0; x < 64; ++x) {
       if (x < 32) img.at(x, y, 0) = 0;
       else img.at(x, y, 0) = std::max<std::uint8_t>(img.at(x, y, 0), 30);
-      et.at(x, y, 0) = x < 32 ? 0.f : 1.f;
+      // e_t is 1 only where the whole 8 x 8 window of the anchor is in the right half.
+      et.at(x, y, 0) = x < 36 ? 0.f : 1.f;
     }
   Exemplar ex;
   ex.image = img;

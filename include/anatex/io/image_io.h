@@ -13,8 +13,9 @@
 // scalar file's pixel type to T; reading a file whose component count differs from T's
 // is an error.
 //
-// Errors: anatex::Error naming the file: missing, unreadable/corrupt, wrong number of
-// components, not 3-D. Writing goes to the given path directly; use io/output_dir.h to
+// Errors: anatex::Error naming the file, in one line: missing, unreadable/corrupt, cut
+// short (NIfTI and .mha files holding less voxel data than their header announces),
+// wrong number of components, not 3-D; writing into a missing folder. Writing goes to the given path directly; use io/output_dir.h to
 // get write-then-rename behaviour for a command's outputs.
 #include <filesystem>
 #include <string>
@@ -34,6 +35,7 @@ struct ImageInfo {
   Grid grid;
   int components = 1;
   std::string componentType;  // e.g. "unsigned char", "short", "float"
+  long long dataBytes = 0;    // voxel data bytes the header announces (uncompressed)
 };
 ImageInfo readImageInfo(const std::filesystem::path& path);
 

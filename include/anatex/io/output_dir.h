@@ -5,7 +5,8 @@
 // (DIR/.anatex-staging-<pid>/). commit() moves every staged file into DIR with
 // rename(2), replacing older files of the same name. If commit() is never reached
 // (an exception), the destructor removes the staging folder: a failed command leaves
-// no new or half-written files, and the files already in DIR are untouched.
+// no new or half-written files, and the files already in DIR are untouched; a DIR that
+// the constructor created is removed again.
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -31,6 +32,7 @@ class OutputDir {
   std::filesystem::path dir_, staging_;
   std::vector<std::string> names_;
   bool committed_ = false;
+  bool created_ = false;  // DIR did not exist: removed again when nothing is committed
 };
 
 }  // namespace anatex

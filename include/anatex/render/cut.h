@@ -46,9 +46,10 @@ CutFrame cutFrame(const Plane& plane, const Vec3& preferredUp);
 // World position of the centre of pixel (x, y) (fractional pixels allowed).
 Vec3 cutPixelToWorld(const CutOptions& options, double x, double y);
 
-// Sets width and height so that the image covers the mask's voxels (projected onto
-// the plane, measured from plane.point, symmetric) plus `marginMM`, at options.pixelSize;
-// sizes are capped at 4096.
+// Sets width and height so that the image covers the mask's section by the plane (the
+// mask voxels within 0.87 voxel of the plane, measured from plane.point, symmetric) plus
+// `marginMM`, at options.pixelSize; sizes are capped at 4096. Throws anatex::Error
+// naming "cut.plane" when the plane does not meet the mask.
 void fitCutToMask(CutOptions& options, const MaskVolume& mask, double marginMM);
 
 // Renders the cut. Throws anatex::Error (from validate()) for bad options or scene.

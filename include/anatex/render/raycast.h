@@ -35,6 +35,11 @@
 // opacity per sample alpha = 1 - (1 - a)^(stepSize / 1 mm) (a is per mm). The ray ends
 // at a structure (opaque: its shaded colour takes the remaining transmittance), at
 // accumulated opacity >= 0.995, or where it leaves the scene; background takes the rest.
+// CT on the cut faces (optional, ctFaceOpacity > 0): where a ray enters the kept region
+// through a clip plane at a point that is not in a structure but inside the CT with a
+// transfer-function opacity > 0 there (not air), the CT is drawn as a windowed gray slice
+// (ctFaceWindow) with opacity ctFaceOpacity before the volume behind is composited, as
+// the cut surface of the patient in textbook cutaways.
 // Empty space: a coarse occupancy grid (cells of 8 CT voxels) marks where the CT is
 // visible under the transfer function or a structure may be; rays jump over empty cells.
 // Deterministic: every pixel is computed alone, so images are the same for any thread
@@ -80,11 +85,14 @@ struct CutawayOptions {
   std::vector<Plane> clipPlanes;  // at most 6
   bool wedge = false;             // see above
   TransferFunction transfer = TransferFunction::ctDefault();
-  double stepSize = 0;            // mm; 0: half the smallest CT spacing (or structure spacing)
+  double stepSize = 0;            // mm; 0: the smallest CT spacing (without a CT: the smallest structure spacing)
   double ambient = 0.3, diffuse = 0.7;  // each in [0, 1]
+  double ctFaceOpacity = 0;       // in [0, 1]; 0: the cut faces of the CT are not drawn
+  CtWindow ctFaceWindow;          // W 400 L 40
   RGB8 background{250, 250, 250};
   // Throws anatex::Error naming the field, e.g. "render.camera.azimuth",
-  // "render.camera.zoom", "render.clipPlanes[2].normal", "render.transferFunction.points[1].hu".
+  // "render.camera.zoom", "render.clipPlanes[2].normal", "render.transferFunction.points[1].hu",
+  // "render.ctFaceOpacity", "render.ctFaceWindow.width".
   void validate() const;
 };
 

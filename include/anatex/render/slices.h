@@ -45,3 +45,8 @@ struct CoordinateField;
 // longer side); columns = u, v, tau (viridis, black outside) and `regions` (labels).
 Image2D coordinatePreview(const CoordinateField& field, const MaskVolume& regions);
 }  // namespace anatex
+
+namespace anatex {
+// Nearest-neighbour magnification by an integer factor (>= 1).
+Image2D magnify(const Image2D& img, int factor);
+}  // namespace anatex

@@ -22,9 +22,10 @@
 //                   + lambda_i * max(0, Us(p)/Ue(p) - 1))
 //     (the excess of the contributed value's bin and of its exemplar pixel p, relative
 //     to the exemplar's, not absolute: the absolute form of Kopf's text is tiny for
-//     normalised histograms). Solver::Discrete instead gives the voxel the overlapping
-//     contribution nearest to that weighted mean (a Chen & Wang-style discrete solver
-//     that does not blur);
+//     normalised histograms). The default Solver::Best instead copies the single
+//     proposal with the largest re-weighted weight (a discrete solver in the manner of
+//     Chen & Wang 2010, which does not blur); Solver::Discrete copies the proposal
+//     nearest to the proposals' mean-shift mode;
 //  3. optionally a per-channel CDF histogram transfer of the solid to the exemplar's
 //     (as the Prieto et al. 2012 re-implementation does after every iteration).
 // Coarse to fine over `levels` pyramid levels (solid size n / 2^(levels-1-l), exemplar
@@ -63,6 +64,10 @@ namespace anatex::synth {
 using Mat3f = std::array<float, 9>;
 
 enum class SearchMode { KCoherence, Ann };
+// Average: Kopf's IRLS weighted mean. Discrete: mean-shift mode of the proposals, then
+// the proposal nearest to it. Best: the proposal with the largest re-weighted IRLS weight
+// (the best-matching, least over-used neighbourhood) is copied, a discrete solver in the
+// manner of Chen & Wang 2010 / Han et al. 2006 that neither blurs nor loses contrast.
 enum class Solver { Average, Discrete, Best };
 
 // One exemplar for one slice orientation.
@@ -110,11 +115,11 @@ struct SynthOptions {
   float annEps = 1.0f;      // --ann-eps
   int coherenceK = 4;       // --coherence-k: k-coherence set size
   int randomCandidates = 2; // --random-candidates: random anchors per query (k-coherence)
-  Solver solver = Solver::Discrete;  // --solver average|discrete
+  Solver solver = Solver::Best;      // --solver best|discrete|average
   int modeSteps = 3;             // --mode-steps: mean-shift steps of the discrete solver
   double modeBandwidth = 0.5;    // --mode-bandwidth: kernel sigma / spread of the proposals
   double colourHistogramWeight = 1.0;  // --colour-histogram: lambda_c (0: off)
-  double indexHistogramWeight = 1.0;   // --index-histogram: lambda_i (0: off)
+  double indexHistogramWeight = 4.0;   // --index-histogram: lambda_i (0: off)
   int histogramBins = 16;              // colour histogram bins per channel
   bool histogramTransfer = true;       // --no-histogram-transfer turns off step 3
   double featureWeight = 1.0;          // --feature-weight: weight of the signed-distance

@@ -1,0 +1,69 @@
+#pragma once
+// Model-guided solid texture synthesis, in place over a structure (Kabul et al. 2010
+// sections 5.2-5.4), on top of the Kopf engine (synth/synth.h).
+//
+// In place: the solid is synthesised on the coordinates' own grid (world space), only
+// over the structure's mask plus the margin its neighbourhoods need: the mask's bounding
+// box (+ taps/2) is cut out and padded to the engine's cube, the engine synthesises only
+// the mask voxels (Guidance::mask), and the result is copied back; voxels outside the
+// mask are black.
+//
+// Orientation (paper eq. for R_w, section 5.2; its figures 6-7): each voxel's three slice
+// neighbourhoods are sampled along the columns of a per-voxel rotation:
+//   none : the identity (axis-aligned Kopf 2007);
+//   du   : the smallest rotation taking the grid's x axis to du (a 3-D rotation from du
+//          alone; the roll about du is arbitrary);
+//   full : R_w = [du dv dtau] (orthonormal, coords/frames.h).
+// (The paper's third comparison, Chen et al. 2009's per-slice 2-D rotation, needs a
+// different rotation per slice and is not offered by the engine yet.)
+// Exemplar mapping under R_w: the slice orthogonal to du (the cross-section, spanned by
+// dv and dtau) uses `across`; the two slices containing du use `along`, with the
+// exemplar's columns (image x) running along du. So an exemplar whose fibres run along
+// image x gives fibres along the structure, and `across` (round blobs) shows on cuts
+// through it (section 5.4).
+// Colour transfer (section 5.4): `across` is recoloured to `along`'s colour statistics
+// (Reinhard et al. 2001, synth/colour_transfer.h) unless colourTransfer is false.
+// Materials (section 5.3, eq. 2): when `transition` images are given with the exemplars,
+// an exemplar pixel p is a candidate at voxel w only when |s_t(w) - e_t(p)| < threshold,
+// with s_t the transition field of coords/regions.h.
+#include <optional>
+#include <string>
+
+#include "anatex/coords/coordinate_field.h"
+#include "anatex/coords/frames.h"
+#include "anatex/core/image2d.h"
+#include "anatex/core/progress.h"
+#include "anatex/synth/neighbourhood.h"
+#include "anatex/synth/synth.h"
+
+namespace anatex::synth {
+
+enum class Orient { None, Du, Full };
+Orient parseOrient(const std::string& s);  // "none", "du", "full"; error names --orient
+std::string toString(Orient o);
+
+struct GuidedMaterial {
+  Image2D along;                         // exemplar of the planes containing du
+  std::optional<Image2D> across;         // exemplar of the cross-section planes (default: along)
+  std::optional<FloatImage> transition;  // e_t for `along` (and `across`, same size), values in [0, 1]
+  float transitionThreshold = 0.25f;
+};
+
+struct GuidedOptions {
+  SynthOptions synth;      // the engine's options; `size` is set by the driver
+  Orient orient = Orient::Full;
+  bool colourTransfer = true;
+  void validate() const;
+};
+
+struct GuidedResult {
+  Volume<RGB8> texture;  // on the coordinates' grid, black outside the mask
+  SynthResult engine;    // the engine's record (energies, coverage, stages)
+  int cube = 0;          // the engine cube's edge
+};
+
+GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames, const Volume<float>* transition,
+                              const GuidedMaterial& material, const GuidedOptions& options,
+                              const Progress& progress = {});
+
+}  // namespace anatex::synth
