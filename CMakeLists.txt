@@ -83,3 +83,18 @@ if(ANATEX_BUILD_BENCH)
     set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
   endforeach()
 endif()
+
+# ---------------------------------------------------------------- web viewer (anatex view)
+# niivue comes from npm (viewer/package.json, pinned by viewer/package-lock.json) and is
+# installed at build time into <build>/viewer/node_modules, never committed. The step runs
+# on every build but returns at once when the install is current; without npm or network it
+# only warns (viewer/npm_install.cmake): `anatex view` then fails with a one-line error and
+# the viewer test skips. See docs/viewer.md.
+find_program(ANATEX_NPM npm)
+add_custom_target(anatex_viewer_deps ALL
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR}/viewer -DDST=${CMAKE_BINARY_DIR}/viewer
+          -DNPM=${ANATEX_NPM} -P ${CMAKE_SOURCE_DIR}/viewer/npm_install.cmake
+  VERBATIM)
+add_dependencies(anatex_cli anatex_viewer_deps)
+target_compile_definitions(anatex_cli PRIVATE
+  ANATEX_NIIVUE_MODULE="${CMAKE_BINARY_DIR}/viewer/node_modules/@niivue/niivue/dist/index.js")

@@ -13,10 +13,16 @@ PKGS=(
   libstb-dev libpng-dev zlib1g-dev
   libgtest-dev googletest
 )
-# Optional groups, selected by environment variables:
-#   ANATEX_WITH_VIEWER=1  Chromium and Node for the web viewer and its test
+# Groups selected by environment variables:
+#   ANATEX_WITH_VIEWER=0  skip Chromium and Node/npm (the web viewer `anatex view` and
+#                         its headless test, which then skips); on by default
 #   ANATEX_WITH_EXEMPLARS=1  python3-skimage (CC0 exemplar photographs)
-if [[ "${ANATEX_WITH_VIEWER:-0}" == 1 ]]; then PKGS+=(chromium nodejs npm); fi
+if [[ "${ANATEX_WITH_VIEWER:-1}" == 1 ]]; then
+  PKGS+=(chromium)
+  # Node/npm only when no npm is on PATH: a Node from another source (e.g. NodeSource's
+  # nodejs, which bundles npm and conflicts with Debian's npm package) is kept as it is.
+  if ! command -v npm >/dev/null 2>&1; then PKGS+=(nodejs npm); fi
+fi
 if [[ "${ANATEX_WITH_EXEMPLARS:-0}" == 1 ]]; then PKGS+=(python3-skimage); fi
 
 missing=()

@@ -33,5 +33,6 @@ void registerCoords(CLI::App& app);
 void registerSynth(CLI::App&);
 void registerMetrics(CLI::App&);
 void registerDemo(CLI::App& app);
+void registerView(CLI::App&);
 
 }  // namespace anatex::cli

@@ -159,11 +159,20 @@ ScanResult scanConvert(const MRep& model, const Grid& grid, const ScanOptions& o
   // Per-voxel winner key: high 32 bits tau, low 32 bits tetrahedron number; and max tau.
   std::vector<std::uint64_t> best(NB, std::numeric_limits<std::uint64_t>::max());
   std::vector<std::uint32_t> worst(NB, 0);
-  std::atomic<std::size_t> done{0};  // wedges that hold voxel centres (about 1 in 64)
   const std::int64_t chunk = 256;
   std::atomic<bool> cancelled{false};
   parallelForDynamic(static_cast<std::int64_t>(nW), chunk, [&](std::int64_t w) {
     if (cancelled.load(std::memory_order_relaxed)) return;
+    if (progress && w % 65536 == 0) {
+#pragma omp critical(anatex_progress)
+      {
+        try {
+          progress.update("scan conversion", static_cast<double>(w) / nW);
+        } catch (const Cancelled&) {
+          cancelled = true;
+        }
+      }
+    }
     TetVertex V[10];
     W.vertices(static_cast<std::size_t>(w), V);
     // Most wedges are about a voxel in size: skip those whose box holds no voxel centre.
@@ -216,17 +225,6 @@ ScanResult scanConvert(const MRep& model, const Grid& grid, const ScanOptions& o
             while (tb > cw && !wr.compare_exchange_weak(cw, tb, std::memory_order_relaxed)) {
             }
           }
-    }
-    std::size_t d = done.fetch_add(1, std::memory_order_relaxed) + 1;
-    if (progress && d % 4096 == 0) {
-#pragma omp critical(anatex_progress)
-      {
-        try {
-          progress.update("scan conversion", std::min(1.0, 64.0 * d / nW));
-        } catch (const Cancelled&) {
-          cancelled = true;
-        }
-      }
     }
   });
   if (cancelled) throw Cancelled();

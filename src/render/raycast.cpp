@@ -464,7 +464,8 @@ class Tracer {
     double acc[3] = {0, 0, 0}, alpha = 0;
     double t0, t1;
     bool done = false;
-    if (rayBox(P_.box, o, d, t0, t1)) {
+    if (rayBox(P_.box, o, d, t0, t1) && t1 > 0) {
+      t0 = std::max(t0, 0.0);  // a perspective eye inside the scene: nothing behind it
       Segment seg[2];
       int ns = keptSegments(opt_.clipPlanes, normals_, opt_.wedge, o, d, t0, t1, seg);
       for (int q = 0; q < ns && !done; ++q) done = march(o, d, seg[q], acc, alpha, R);
@@ -552,7 +553,8 @@ class Tracer {
           int li = P_.lut.index(hu);
           if (first && seg.entryPlane >= 0 && opt_.ctFaceOpacity > 0 && P_.lut.a[li] > 0) {
             // the CT's cut face: a windowed gray slice
-            double g = 255.0 * opt_.ctFaceWindow.gray(hu), a = opt_.ctFaceOpacity, T = 1 - alpha;
+            double shade = opt_.ambient + opt_.diffuse * std::max(0.0, normals_[seg.entryPlane].dot(-d));
+            double g = 255.0 * opt_.ctFaceWindow.gray(hu) * shade, a = opt_.ctFaceOpacity, T = 1 - alpha;
             for (int q = 0; q < 3; ++q) acc[q] += T * a * g;
             alpha += T * a;
             if (alpha >= 0.995) return true;

@@ -198,3 +198,21 @@ TEST(ScanConvert, ThreadCountDoesNotChangeTheBytes) {
                            one.field.x2u.data.size() * sizeof(Vec3f)));
   EXPECT_EQ(one.field.part.data, two.field.part.data);
 }
+
+TEST(ScanConvert, ProgressIsReportedAndCanCancel) {
+  MRep m = ellipsoidMRep({40, 25, 15}, 17, 17);
+  Box3 box = boundingBox(m, 2.0);
+  Grid g = Grid::covering(box.lo, box.hi, 1.0);
+  double last = -1;
+  int calls = 0;
+  ScanResult r = scanConvert(m, g, {}, nullptr, Progress([&](std::string_view, double f) {
+                               EXPECT_GE(f, 0.0);
+                               EXPECT_LE(f, 1.0);
+                               last = f;
+                               ++calls;
+                               return true;
+                             }));
+  EXPECT_GT(calls, 0);
+  EXPECT_DOUBLE_EQ(last, 1.0);
+  EXPECT_THROW(scanConvert(m, g, {}, nullptr, Progress([](std::string_view, double) { return false; })), Cancelled);
+}

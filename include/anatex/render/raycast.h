@@ -38,7 +38,8 @@
 // CT on the cut faces (optional, ctFaceOpacity > 0): where a ray enters the kept region
 // through a clip plane at a point that is not in a structure but inside the CT with a
 // transfer-function opacity > 0 there (not air), the CT is drawn as a windowed gray slice
-// (ctFaceWindow) with opacity ctFaceOpacity before the volume behind is composited, as
+// (ctFaceWindow), lit like a structure's cut face (by the plane normal), with opacity
+// ctFaceOpacity before the volume behind is composited, as
 // the cut surface of the patient in textbook cutaways.
 // Empty space: a coarse occupancy grid (cells of 8 CT voxels) marks where the CT is
 // visible under the transfer function or a structure may be; rays jump over empty cells.
