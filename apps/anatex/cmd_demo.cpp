@@ -1,7 +1,10 @@
 // anatex demo [--out DIR]: the job `make demo` runs. Builds the neck phantoms (a
 // sternocleidomastoid with tendon ends, a layered mandible, a thyroid), computes their
-// model coordinates, frames, regions and streamlines, and writes per structure the
-// label, CT, coordinate volumes and a preview picture, plus DIR/report.json.
+// model coordinates, frames, regions and streamlines, synthesises a guided solid texture
+// in each (generated exemplars: muscle fibres along the scm with round fibre bundles
+// across it, cancellous bone in the mandible, gland cells in the thyroid), and writes per
+// structure the label, CT, coordinate volumes, texture and preview pictures, plus
+// DIR/report.json.
 #include <memory>
 
 #include "anatex/coords/model_coordinates.h"
@@ -15,6 +18,9 @@
 #include "anatex/medial/mrep_io.h"
 #include "anatex/phantom/phantoms.h"
 #include "anatex/render/slices.h"
+#include "anatex/synth/exemplars.h"
+#include "anatex/synth/guided.h"
+#include "anatex/synth/guided_metrics.h"
 #include "common.h"
 
 namespace anatex::cli {
@@ -57,11 +63,41 @@ void runDemo(const DemoArgs& a) {
       writeObj(out.path(d + "boundary.obj"), impliedBoundary(P.model, 4, 8));
       writePng(out.path(d + "coords-preview.png"), coordinatePreview(mc.field, mc.regions.regions));
     });
+    // guided texture
+    synth::GuidedMaterial mat;
+    synth::GuidedOptions go;
+    go.synth.seed = a.common.seed;
+    go.synth.exemplarSize = 64;
+    if (shape == "scm") {
+      mat.along = synth::stripeExemplar(64, 8, {196, 84, 74}, a.common.seed);
+      mat.across = synth::blobExemplar(64, 9, {205, 95, 85}, a.common.seed + 1);
+      go.orient = synth::Orient::Full;
+    } else if (shape == "mandible") {
+      mat.along = synth::blobExemplar(64, 9, {236, 222, 196}, a.common.seed + 2);
+      go.orient = synth::Orient::Full;
+    } else {
+      mat.along = synth::blobExemplar(64, 10, {200, 120, 130}, a.common.seed + 3);
+      go.orient = synth::Orient::None;
+    }
+    synth::GuidedResult tex = report.stage(shape + ": texture", [&] {
+      return synth::synthesizeGuided(mc.field, mc.frames, nullptr, mat, go, progress);
+    });
+    report.stage(shape + ": write texture", [&] {
+      const std::string d = shape + "/";
+      writeImage(out.path(d + "texture.nii.gz"), tex.texture);
+      writePng(out.path(d + "texture-preview.png"), texturePreview(tex.texture, mc.field.mask));
+      writePng(out.path(d + "exemplar.png"), mat.along);
+    });
+    mc.figures["texture_seconds"] = tex.engine.stages;
+    if (shape == "scm") {
+      auto of = synth::orientationError(tex.texture, mc.field.mask, mc.frames.du, mc.frames.dv);
+      mc.figures["fibre_orientation_error_median_deg"] = of.medianDegrees;
+    }
     report.figures()[shape] = mc.figures;
   }
   report.write(out.path("report.json"));
   out.commit();
-  info(a.common, fmt::format("demo written to {} (see */coords-preview.png)", a.common.out));
+  info(a.common, fmt::format("demo written to {} (pictures: */coords-preview.png, */texture-preview.png)", a.common.out));
 }
 }  // namespace
 

@@ -11,7 +11,13 @@
 #include "anatex/io/png_io.h"
 #include "anatex/io/report.h"
 #include "anatex/synth/synth.h"
+#include "anatex/synth/guided.h"
+#include "anatex/synth/guided_metrics.h"
+#include "anatex/render/slices.h"
 #include "common.h"
+
+#include "anatex/coords/coordinate_field.h"
+#include "anatex/coords/frames.h"
 
 namespace anatex::cli {
 
@@ -25,6 +31,10 @@ struct SynthCli {
   std::vector<int> iterations;
   bool noHistogramTransfer = false;
   synth::SynthOptions o;
+  // guided mode (issue 4): --coords DIR
+  std::string coords, exemplarAcross, orient = "full";
+  bool noColourTransfer = false;
+  float transitionThreshold = 0.25f;
 };
 
 Image2D loadExemplar(const std::string& path, const char* flag) {
@@ -67,8 +77,78 @@ Image2D montage(const Image2D& ex, const synth::SynthResult& r) {
   return m;
 }
 
+// Guided synthesis over a structure (`--coords DIR`, written by `anatex coords`).
+void runGuided(SynthCli& a) {
+  const std::filesystem::path dir = a.coords;
+  auto need = [&](const char* name) {
+    std::filesystem::path p = dir / name;
+    std::error_code ec;
+    if (!std::filesystem::exists(p, ec)) fail("--coords {}: missing {} (run `anatex coords` first)", a.coords, name);
+    return p;
+  };
+  CoordinateField field;
+  Frames frames;
+  field.x2u = readImage<Vec3f>(need("x2u.nii.gz"));
+  field.mask = readImage<std::uint8_t>(need("mask.nii.gz"));
+  field.part = MaskVolume(field.mask.grid, PartLabelMap);
+  frames.du = readImage<Vec3f>(need("du.nii.gz"));
+  frames.dv = readImage<Vec3f>(need("dv.nii.gz"));
+  frames.dtau = readImage<Vec3f>(need("dtau.nii.gz"));
+  for (const auto* v : {&frames.du.grid, &frames.dv.grid, &frames.dtau.grid})
+    if (!sameGrid(*v, field.x2u.grid) || !sameGrid(field.mask.grid, field.x2u.grid))
+      fail("--coords {}: the coordinate volumes are on different grids", a.coords);
+  synth::GuidedMaterial mat;
+  if (a.exemplar.empty()) fail("--exemplar: the guided mode needs an exemplar (the along-object planes)");
+  mat.along = loadExemplar(a.exemplar, "--exemplar");
+  if (!a.exemplarAcross.empty()) mat.across = loadExemplar(a.exemplarAcross, "--exemplar-across");
+  mat.transitionThreshold = a.transitionThreshold;
+  synth::GuidedOptions go;
+  go.synth = a.o;
+  go.orient = synth::parseOrient(a.orient);
+  go.colourTransfer = !a.noColourTransfer;
+  go.validate();
+
+  OutputDir out(a.common.out);
+  Report report("synth");
+  report.setSeed(a.o.seed);
+  report.parameters() = {{"coords", a.coords},
+                         {"exemplar", a.exemplar},
+                         {"exemplar_across", a.exemplarAcross},
+                         {"orient", a.orient},
+                         {"colour_transfer", go.colourTransfer},
+                         {"levels", a.o.levels},
+                         {"taps", a.o.taps},
+                         {"exemplar_size", a.o.exemplarSize},
+                         {"grid", field.x2u.grid.toString()}};
+  synth::GuidedResult r = report.stage("guided synthesis", [&] {
+    return synth::synthesizeGuided(field, frames, nullptr, mat, go, makeProgress(a.common));
+  });
+  auto& F = report.figures();
+  F["synthesis"] = r.engine.toJson();
+  F["engine_cube"] = r.cube;
+  synth::OrientationFigures of = report.stage("orientation figure", [&] {
+    return synth::orientationError(r.texture, field.mask, frames.du, frames.dv);
+  });
+  F["orientation"] = {{"median_deg", of.medianDegrees}, {"p25_deg", of.p25Degrees}, {"p75_deg", of.p75Degrees},
+                      {"voxels", of.voxels}};
+  report.stage("write", [&] {
+    writeImage(out.path("texture.nii.gz"), r.texture);
+    writePng(out.path("slices.png"), texturePreview(r.texture, field.mask));
+  });
+  report.write(out.path("report.json"));
+  out.commit();
+  info(a.common, fmt::format("anatex synth: textured structure ({} orientation, median fibre error {:.1f} deg) -> {}",
+                             a.orient, of.medianDegrees, out.dir().string()));
+}
+
 void run(SynthCli& a) {
   applyCommon(a.common);
+  if (!a.coords.empty()) {
+    a.o.seed = a.common.seed;
+    a.o.histogramTransfer = !a.noHistogramTransfer;
+    if (!a.iterations.empty()) a.o.iterations = a.iterations;
+    return runGuided(a);
+  }
   synth::SynthOptions& o = a.o;
   o.seed = a.common.seed;
   o.histogramTransfer = !a.noHistogramTransfer;
@@ -231,6 +311,11 @@ void registerSynth(CLI::App& app) {
   sub->add_flag("--no-histogram-transfer", a->noHistogramTransfer, "No CDF histogram transfer per iteration");
   sub->add_option("--feature-weight", a->o.featureWeight, "Weight of the feature channel")->capture_default_str();
   sub->add_option("--axes", a->axes, "Slice orientations constrained (letters of xyz)")->capture_default_str();
+  sub->add_option("--coords", a->coords, "Guided mode: a folder written by `anatex coords`; the texture follows "
+                                         "the structure (writes texture.nii.gz)");
+  sub->add_option("--exemplar-across", a->exemplarAcross, "Guided mode: exemplar of the cross-section planes");
+  sub->add_option("--orient", a->orient, "Guided mode: none, du or full")->capture_default_str();
+  sub->add_flag("--no-colour-transfer", a->noColourTransfer, "Guided mode: keep --exemplar-across's own colours");
   sub->callback([a] { run(*a); });
 }
 

@@ -136,7 +136,7 @@ void run(ViewCli& a) {
   }
   if (!overlay.empty()) {
     ovInfo = readImageInfo(overlay);
-    if ((ovInfo.components != 3 && ovInfo.components != 4) || ovInfo.componentType != "unsigned char")
+    if ((ovInfo.components != 3 && ovInfo.components != 4) || (ovInfo.componentType != "unsigned_char" && ovInfo.componentType != "unsigned char"))
       fail("--overlay {}: {} {} component(s); expected an 8-bit RGB or RGBA texture", overlay.string(),
            ovInfo.components, ovInfo.componentType);
   }
@@ -150,7 +150,7 @@ void run(ViewCli& a) {
   if (!ct.empty()) {
     if (niivueReads(ct) && isInside(ct, dir)) {
       page.ctUrl = "../" + urlPath(fs::relative(fs::weakly_canonical(ct), fs::canonical(dir)));
-    } else if (ctInfo.componentType == "short") {  // outside DIR, or a format niivue lacks: re-encode
+    } else if (ctInfo.componentType == "short" || ctInfo.componentType == "int16") {  // outside DIR, or a format niivue lacks: re-encode
       writeImage(out.path("viewer/ct.nii.gz"), readImage<std::int16_t>(ct));
       page.ctUrl = "ct.nii.gz";
     } else {

@@ -153,13 +153,18 @@ Image2D cropAndScale(const Image2D& img, const Grid& g, int axis, const int lo[3
 }
 }  // namespace
 
-Image2D coordinatePreview(const CoordinateField& F, const MaskVolume& regions) {
-  const Grid& g = F.mask.grid;
+namespace {
+// Centroid and bounding box (+3 voxels, clamped) of a mask.
+Vec3 maskExtent(const MaskVolume& mask, int lo[3], int hi[3]) {
+  const Grid& g = mask.grid;
   Vec3 c = Vec3::Zero();
   std::size_t n = 0;
-  int lo[3] = {g.size[0], g.size[1], g.size[2]}, hi[3] = {-1, -1, -1};
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = g.size[a];
+    hi[a] = -1;
+  }
   for (std::size_t q = 0; q < g.voxelCount(); ++q)
-    if (F.mask[q]) {
+    if (mask[q]) {
       auto ijk = g.unlinear(q);
       c += Vec3(ijk[0], ijk[1], ijk[2]);
       ++n;
@@ -168,12 +173,31 @@ Image2D coordinatePreview(const CoordinateField& F, const MaskVolume& regions) {
         hi[a] = std::max(hi[a], ijk[a]);
       }
     }
-  if (!n) fail("preview: the coordinate field is empty");
-  c /= static_cast<double>(n);
+  if (!n) fail("preview: the mask is empty");
   for (int a = 0; a < 3; ++a) {
     lo[a] = std::max(0, lo[a] - 3);
     hi[a] = std::min(g.size[a] - 1, hi[a] + 3);
   }
+  return c / static_cast<double>(n);
+}
+}  // namespace
+
+Image2D texturePreview(const Volume<RGB8>& texture, const MaskVolume& mask, int size) {
+  int lo[3], hi[3];
+  Vec3 c = maskExtent(mask, lo, hi);
+  const Grid& g = mask.grid;
+  std::vector<Image2D> cells;
+  for (int axis : {2, 1, 0}) {
+    int index = std::clamp(static_cast<int>(std::lround(c[axis])), 0, g.size[axis] - 1);
+    cells.push_back(cropAndScale(sliceImage(texture, axis, index), g, axis, lo, hi, size));
+  }
+  return montage(cells, 3);
+}
+
+Image2D coordinatePreview(const CoordinateField& F, const MaskVolume& regions) {
+  const Grid& g = F.mask.grid;
+  int lo[3], hi[3];
+  Vec3 c = maskExtent(F.mask, lo, hi);
   Volume<float> ch[3] = {channel(F.x2u, 0), channel(F.x2u, 1), channel(F.x2u, 2)};
   std::vector<Image2D> cells;
   for (int axis : {2, 1, 0}) {

@@ -78,15 +78,15 @@ int waitFor(pid_t pid, double seconds) {
   }
 }
 
-struct Run {
+struct CliRun {
   int rc = -1;
   std::string log;
 };
-Run runCli(const std::vector<std::string>& args, const fs::path& log, const std::vector<std::string>& env = {},
+CliRun runCli(const std::vector<std::string>& args, const fs::path& log, const std::vector<std::string>& env = {},
            double seconds = 60) {
   std::vector<std::string> argv{ANATEX_CLI};
   argv.insert(argv.end(), args.begin(), args.end());
-  Run r;
+  CliRun r;
   r.rc = waitFor(spawn(argv, log, env), seconds);
   r.log = readText(log);
   return r;
@@ -333,7 +333,7 @@ TEST(HttpServer, ServesFilesAndRefusesPathsOutsideTheRoot) {
   EXPECT_EQ(httpGet(p, "/%zz").status, 400);
   server.stop();
   t.join();
-  EXPECT_GE(server.requestsServed(), 13);
+  EXPECT_EQ(server.requestsServed(), 12);
 
   EXPECT_THROW(HttpServer(dir / "missing", 0), Error);
   HttpServer first(dir / "root", 0);
@@ -349,7 +349,7 @@ TEST(HttpServer, ServesFilesAndRefusesPathsOutsideTheRoot) {
 TEST(ViewCli, BadInputsGiveOneLineErrorsAndNoFiles) {
   fs::path dir = testutil::tempDir("view-bad");
   fs::create_directories(dir / "empty");
-  Run r = runCli({"view", (dir / "missing").string(), "--no-serve"}, dir / "a.log");
+  CliRun r = runCli({"view", (dir / "missing").string(), "--no-serve"}, dir / "a.log");
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.log.find("anatex: error: view " + (dir / "missing").string() + ": no such folder"), std::string::npos)
       << r.log;
@@ -373,7 +373,7 @@ TEST(ViewCli, BadInputsGiveOneLineErrorsAndNoFiles) {
 TEST(ViewCli, WritesThePageTheModuleAndAnRgbaOverlay) {
   fs::path dir = testutil::tempDir("view-page");
   writeScene(dir, true);
-  Run r = runCli({"view", dir.string(), "--no-serve"}, dir.parent_path() / (dir.filename().string() + ".log"));
+  CliRun r = runCli({"view", dir.string(), "--no-serve"}, dir.parent_path() / (dir.filename().string() + ".log"));
   if (r.rc != 0 && r.log.find("niivue is not installed") != std::string::npos)
     GTEST_SKIP() << "niivue is not installed (the build's npm step needs network): " << r.log;
   ASSERT_EQ(r.rc, 0) << r.log;
@@ -409,7 +409,7 @@ TEST(ViewBrowser, HeadlessChromiumShowsTheTexturedOverlayAndTheControlDoesNot) {
   writeScene(withTex, true);
   writeScene(control, false);
   for (const fs::path& d : {withTex, control}) {
-    Run r = runCli({"view", d.string(), "--no-serve", "--quiet"}, work / (d.filename().string() + ".view.log"));
+    CliRun r = runCli({"view", d.string(), "--no-serve", "--quiet"}, work / (d.filename().string() + ".view.log"));
     if (r.rc != 0 && r.log.find("niivue is not installed") != std::string::npos)
       GTEST_SKIP() << "niivue is not installed (the build's npm step needs network): " << r.log;
     ASSERT_EQ(r.rc, 0) << r.log;

@@ -49,4 +49,8 @@ Image2D coordinatePreview(const CoordinateField& field, const MaskVolume& region
 namespace anatex {
 // Nearest-neighbour magnification by an integer factor (>= 1).
 Image2D magnify(const Image2D& img, int factor);
+
+// Axial, coronal and sagittal slices of an RGB volume through the mask's centroid,
+// cropped to the mask and drawn to physical proportions, `size` px on the longer side.
+Image2D texturePreview(const Volume<RGB8>& texture, const MaskVolume& mask, int size = 200);
 }  // namespace anatex
