@@ -237,3 +237,79 @@ Phantom makePhantom(const PhantomOptions& o, const Progress& progress) {
 }
 
 }  // namespace anatex
+
+namespace anatex {
+
+MRep transformModel(const MRep& m, const Mat3& R, const Vec3& t) {
+  MRep out = m;
+  for (auto& at : out.atoms) {
+    at.x = R * at.x + t;
+    for (auto& sp : at.spokes) sp.U = (R * sp.U).normalized();
+    if (at.crest) at.crest->U = (R * at.crest->U).normalized();
+    if (at.crestBase) at.crestBase = R * *at.crestBase + t;
+  }
+  return out;
+}
+
+NeckScene makeNeckScene(double spacing, std::uint64_t seed, const Progress& progress) {
+  NeckScene S;
+  PhantomOptions o;
+  o.shape = "mandible";
+  S.structures.emplace_back("mandible", transformModel(phantomModel(o), Mat3::Identity(), Vec3(0, -8, 48)));
+  S.shapes.push_back("mandible");
+  o.shape = "scm";
+  MRep scm = phantomModel(o);
+  // tilt the muscle: its top towards the mastoid (lateral, posterior), its bottom towards
+  // the sternum (medial, anterior)
+  Mat3 tilt = (Eigen::AngleAxisd(-0.35, Vec3::UnitX()) * Eigen::AngleAxisd(0.42, Vec3::UnitY())).toRotationMatrix();
+  MRep left = transformModel(scm, tilt, Vec3(22, 6, -8));
+  Mat3 mirror = Vec3(-1, 1, 1).asDiagonal();
+  S.structures.emplace_back("scm_left", left);
+  S.shapes.push_back("scm");
+  S.structures.emplace_back("scm_right", transformModel(left, mirror, Vec3::Zero()));
+  S.shapes.push_back("scm");
+  o.shape = "thyroid";
+  S.structures.emplace_back("thyroid", transformModel(phantomModel(o), Mat3::Identity(), Vec3(0, -6, -42)));
+  S.shapes.push_back("thyroid");
+  // the CT grid covers every structure with a margin
+  Vec3 lo = Vec3::Constant(1e300), hi = Vec3::Constant(-1e300);
+  for (const auto& [name, m] : S.structures) {
+    Box3 b = boundingBox(m, 15.0);
+    lo = lo.cwiseMin(b.lo);
+    hi = hi.cwiseMax(b.hi);
+  }
+  Grid grid = Grid::covering(lo, hi, spacing);
+  progress.update("neck scene", 0.1);
+  // tissue of each structure, from its scan conversion on the CT grid
+  Volume<std::int16_t> tissue(grid, 0);
+  for (std::size_t s = 0; s < S.structures.size(); ++s) {
+    ScanResult sc = scanConvert(S.structures[s].second, grid);
+    const std::string& shape = S.shapes[s];
+    for (std::size_t n = 0; n < grid.voxelCount(); ++n) {
+      if (!sc.field.mask[n] || tissue[n]) continue;
+      float tau = sc.field.x2u[n][2];
+      tissue[n] = shape == "mandible" ? (tau < 0.5 ? 250 : tau < 0.7 ? 700 : 1300) : shape == "thyroid" ? 90 : 60;
+    }
+    progress.update("neck scene", 0.1 + 0.8 * (s + 1) / S.structures.size());
+  }
+  S.ct = Volume<std::int16_t>(grid, -1000);
+  parallelFor(grid.size[2], [&](std::int64_t k) {
+    for (int j = 0; j < grid.size[1]; ++j)
+      for (int i = 0; i < grid.size[0]; ++i) {
+        std::size_t n = grid.linear(i, j, static_cast<int>(k));
+        Vec3 x = grid.indexToWorld(i, j, static_cast<int>(k));
+        double hu = -1000;
+        double ex = x[0] / 62.0, ey = (x[1] - 4.0) / 52.0;
+        if (ex * ex + ey * ey <= 1) hu = 40;                                        // neck
+        if (std::hypot(x[0], x[1] + 10.0) < 8.0 && x[2] < 30) hu = -950;            // trachea
+        if (std::hypot(x[0], x[1] - 28.0) < 10.0) hu = std::hypot(x[0], x[1] - 28.0) < 7 ? 300 : 900;  // spine
+        if (tissue[n]) hu = tissue[n];
+        if (hu > -1000) hu += 12.0 * normal01(seed, n);
+        S.ct[n] = static_cast<std::int16_t>(std::lround(std::clamp(hu, -1024.0, 3071.0)));
+      }
+  });
+  progress.update("neck scene", 1.0);
+  return S;
+}
+
+}  // namespace anatex

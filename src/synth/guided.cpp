@@ -96,9 +96,22 @@ GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames
     if (du.norm() < 0.5) continue;
     Mat3 R = Mat3::Identity();
     if (opt.orient == Orient::Full) {
+      // dtau points away from the medial sheet on both of its sides, so [du dv dtau]
+      // turns by 180 degrees about du across the sheet. Neighbourhoods that straddle the
+      // sheet need one continuous frame: take dv along +grad v (v is continuous across
+      // the sheet), judged by the difference of v one and a half voxels either way.
+      Vec3 dv = toVec3(frames.dv[n]);
+      Vec3 step = 1.5 * (toIndex * dv);
+      auto vAt = [&](const Vec3& d) -> double {
+        int a = i + static_cast<int>(std::lround(d[0])), b = j + static_cast<int>(std::lround(d[1])),
+            c = k + static_cast<int>(std::lround(d[2]));
+        if (!g.contains(a, b, c) || !field.mask.at(a, b, c)) return field.x2u[n][1];
+        return field.x2u.at(a, b, c)[1];
+      };
+      if (vAt(step) - vAt(-step) < 0) dv = -dv;
       R.col(0) = du;
-      R.col(1) = toVec3(frames.dv[n]);
-      R.col(2) = toVec3(frames.dtau[n]);
+      R.col(1) = dv;
+      R.col(2) = du.cross(dv);
     } else if (opt.orient == Orient::Du) {
       // smallest rotation taking the grid's x axis (in world) to du
       Vec3 x = g.direction.col(0).normalized();

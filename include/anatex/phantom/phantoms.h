@@ -51,3 +51,25 @@ MRep phantomModel(const PhantomOptions& options);
 Phantom makePhantom(const PhantomOptions& options, const Progress& progress = {});
 
 }  // namespace anatex
+
+namespace anatex {
+
+// The m-rep moved by x -> R x + t: atom positions and crest bases mapped, spoke
+// directions rotated by R (orthogonal; a reflection is allowed), lengths unchanged.
+MRep transformModel(const MRep& m, const Mat3& R, const Vec3& t);
+
+// A neck scene built from the phantoms, in one world frame (LPS mm, origin near the
+// centre of the neck): the mandible above (chin forwards), the left and right
+// sternocleidomastoids running obliquely from behind the ear down to the sternum, the
+// thyroid in front of the trachea; and a CT-like int16 context volume (air, an elliptic
+// neck of soft tissue, the air-filled trachea, a cervical-spine column of bone, and the
+// structures with their tissue values, seeded noise) on a grid of `spacing` mm covering
+// them. Deterministic for a seed.
+struct NeckScene {
+  std::vector<std::pair<std::string, MRep>> structures;  // name ("scm_left", ...) and model
+  std::vector<std::string> shapes;                       // phantom shape of each ("scm", ...)
+  Volume<std::int16_t> ct;
+};
+NeckScene makeNeckScene(double spacing = 1.0, std::uint64_t seed = 1, const Progress& progress = {});
+
+}  // namespace anatex

@@ -13,7 +13,9 @@
 //   none : the identity (axis-aligned Kopf 2007);
 //   du   : the smallest rotation taking the grid's x axis to du (a 3-D rotation from du
 //          alone; the roll about du is arbitrary);
-//   full : R_w = [du dv dtau] (orthonormal, coords/frames.h).
+//   full : R_w = [du dv dtau] (orthonormal, coords/frames.h), with the sign of dv (and
+//          so of dtau = du x dv) chosen along +grad v, so that the frame does not turn
+//          by 180 degrees across the medial sheet (where dtau changes sign).
 // (The paper's third comparison, Chen et al. 2009's per-slice 2-D rotation, needs a
 // different rotation per slice and is not offered by the engine yet.)
 // Exemplar mapping under R_w: the slice orthogonal to du (the cross-section, spanned by
