@@ -1,5 +1,6 @@
 // Benchmark and comparison of the orientation modes of guided synthesis (issue 4).
-// Usage: bench_guided [out.json] [spacing_mm=1] [preview_dir]
+// Usage: bench_guided [out.json] [spacing_mm=1] [preview_dir] [scm|neck]
+// ("neck": the left scm of the demo's neck scene, tilted against the grid axes)
 // The scm phantom's coordinates at `spacing`, a generated stripe exemplar along (fibres
 // along image x) and a blob exemplar across; for --orient none, du and full: seconds,
 // peak MB and the median orientation error (synth/guided_metrics.h). With preview_dir,
@@ -16,6 +17,7 @@
 #include "anatex/io/png_io.h"
 #include "anatex/io/report.h"
 #include "anatex/phantom/phantoms.h"
+#include "anatex/medial/interpolate.h"
 #include "anatex/render/slices.h"
 #include "anatex/synth/exemplars.h"
 #include "anatex/synth/guided.h"
@@ -27,12 +29,20 @@ int main(int argc, char** argv) {
   std::string outPath = argc > 1 ? argv[1] : "bench_guided.json";
   double spacing = argc > 2 ? std::atof(argv[2]) : 1.0;
   std::string previews = argc > 3 ? argv[3] : "";
+  std::string which = argc > 4 ? argv[4] : "scm";
   setThreadCount(0);
-  PhantomOptions po;
-  po.shape = "scm";
-  po.spacing = spacing;
-  Phantom P = makePhantom(po);
-  ModelCoordinates mc = coordinatesFromMRep(P.model, "scm", P.label.grid, &P.label);
+  MRep model;
+  if (which == "neck") {
+    NeckScene scene = makeNeckScene(2.0);
+    model = scene.structures[1].second;  // scm_left
+  } else {
+    PhantomOptions po;
+    po.shape = "scm";
+    model = phantomModel(po);
+  }
+  Box3 box = boundingBox(model, 5.0);
+  Grid grid = Grid::covering(box.lo, box.hi, spacing);
+  ModelCoordinates mc = coordinatesFromMRep(model, which, grid, nullptr);
   synth::GuidedMaterial mat;
   mat.along = synth::stripeExemplar(64, 6, {200, 90, 80}, 1);
   mat.across = synth::blobExemplar(64, 8, {210, 100, 90}, 2);
@@ -42,8 +52,21 @@ int main(int argc, char** argv) {
   j["benchmark"] = "guided_scm";
   j["machine"] = machineDescription();
   j["threads"] = threadCount();
-  j["grid"] = P.label.grid.toString();
+  j["grid"] = grid.toString();
+  j["structure"] = which;
   j["structure_voxels"] = voxels;
+  {
+    // the metric on a perfect texture: luminance a function of v only (fibres along u)
+    Volume<RGB8> ideal(grid, RGB8{0, 0, 0});
+    for (std::size_t n = 0; n < grid.voxelCount(); ++n)
+      if (mc.field.mask[n]) {
+        auto l = static_cast<std::uint8_t>(128 + 100 * std::sin(6.283185307 * mc.field.x2u[n][1] * 4));
+        ideal[n] = {l, l, l};
+      }
+    synth::OrientationFigures of = synth::orientationError(ideal, mc.field.mask, mc.frames.du, mc.frames.dv);
+    j["ideal_texture_orientation_median_deg"] = of.medianDegrees;
+    std::fprintf(stderr, "ideal texture: orientation error median %.1f deg\n", of.medianDegrees);
+  }
   for (auto orient : {synth::Orient::None, synth::Orient::Du, synth::Orient::Full}) {
     synth::GuidedOptions go;
     go.orient = orient;

@@ -30,6 +30,7 @@ struct ViewCli {
   std::string dir, ct, overlay;
   int port = 8765;
   bool noServe = false;
+  bool mha = false;
   std::uint64_t seed = 1;  // accepted for uniformity with the other commands; unused
   int threads = 0;
   bool quiet = false;
@@ -159,9 +160,16 @@ void run(ViewCli& a) {
     }
   }
   if (!overlay.empty()) {
-    if (ovInfo.components == 3) writeImage(out.path("viewer/overlay.nii.gz"), render::rgbaOverlay(readImage<RGB8>(overlay)));
-    else writeImage(out.path("viewer/overlay.nii.gz"), readImage<RGBA8>(overlay));
+    Volume<RGBA8> rgba = ovInfo.components == 3 ? render::rgbaOverlay(readImage<RGB8>(overlay)) : readImage<RGBA8>(overlay);
+    writeImage(out.path("viewer/overlay.nii.gz"), rgba);
+    if (a.mha) writeImage(out.path("viewer/overlay.mha"), rgba);
     page.overlayUrl = "overlay.nii.gz";
+  }
+  if (a.mha && !ct.empty()) {  // ParaView's NIfTI reader drops the sform; MetaImage keeps origin and spacing
+    if (ctInfo.componentType == "short" || ctInfo.componentType == "int16")
+      writeImage(out.path("viewer/ct.mha"), readImage<std::int16_t>(ct));
+    else
+      writeImage(out.path("viewer/ct.mha"), readImage<float>(ct));
   }
   std::string html = render::viewerHtml(page);
   {
@@ -208,6 +216,7 @@ void registerView(CLI::App& app) {
                   "opaque where the texture is not black");
   sub->add_option("--port", a->port, "http port on 127.0.0.1 (0: any free port)")->capture_default_str();
   sub->add_flag("--no-serve", a->noServe, "Only write the page (serve DIR yourself; file:// does not work)");
+  sub->add_flag("--mha", a->mha, "Also write viewer/ct.mha and viewer/overlay.mha (RGBA) for ParaView");
   sub->add_option("--window", a->page.window, "CT gray window LO HI (HU)")->expected(2)->capture_default_str();
   sub->add_option("--opacity", a->page.overlayOpacity, "Texture overlay opacity 0..1")->capture_default_str();
   sub->add_option("--seed", a->seed, "Accepted for uniformity; unused");

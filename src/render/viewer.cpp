@@ -39,11 +39,11 @@ constexpr const char* kPage = R"HTML(<!doctype html>
 <div id="ui">
   <b>@TITLE@</b>
   <label>clip plane <input id="clipOn" type="checkbox" checked></label>
-  <label>depth <input id="clipDepth" type="range" min="0" max="1.73" step="0.01"></label>
+  <label>depth <input id="clipDepth" type="range" min="-1.5" max="1.5" step="0.01"></label>
   <label>azimuth <input id="clipAz" type="range" min="0" max="360" step="1"></label>
   <label>elevation <input id="clipEl" type="range" min="-90" max="90" step="1"></label>
   <label>texture opacity <input id="ovOpacity" type="range" min="0" max="1" step="0.05"></label>
-  <div>drag: rotate &middot; scroll: zoom</div>
+  <div>drag: rotate &middot; scroll: move the clip plane</div>
   <div id="msg"></div>
 </div>
 <script type="module">
@@ -80,9 +80,10 @@ try {
   $('ovOpacity').addEventListener('input', () => {
     if (cfg.overlay) nv.setOpacity(vols.length - 1, parseFloat($('ovOpacity').value));
   });
-  nv.onClipPlaneChange = (p) => {
+  nv.onClipPlaneChange = () => {  // niivue moved the plane (scroll wheel): follow it
+    const p = nv.scene.clipPlaneDepthAziElevs?.[nv.uiData.activeClipPlaneIndex ?? 0];
     if (Array.isArray(p) && p.length >= 3 && p[0] <= 2) {
-      $('clipDepth').value = p[0]; $('clipAz').value = p[1]; $('clipEl').value = p[2];
+      $('clipDepth').value = p[0]; $('clipAz').value = ((p[1] % 360) + 360) % 360; $('clipEl').value = p[2];
     }
   };
   applyClip();

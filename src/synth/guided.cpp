@@ -96,19 +96,25 @@ GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames
     if (du.norm() < 0.5) continue;
     Mat3 R = Mat3::Identity();
     if (opt.orient == Orient::Full) {
-      // dtau points away from the medial sheet on both of its sides, so [du dv dtau]
-      // turns by 180 degrees about du across the sheet. Neighbourhoods that straddle the
-      // sheet need one continuous frame: take dv along +grad v (v is continuous across
-      // the sheet), judged by the difference of v one and a half voxels either way.
-      Vec3 dv = toVec3(frames.dv[n]);
-      Vec3 step = 1.5 * (toIndex * dv);
-      auto vAt = [&](const Vec3& d) -> double {
-        int a = i + static_cast<int>(std::lround(d[0])), b = j + static_cast<int>(std::lround(d[1])),
-            c = k + static_cast<int>(std::lround(d[2]));
-        if (!g.contains(a, b, c) || !field.mask.at(a, b, c)) return field.x2u[n][1];
-        return field.x2u.at(a, b, c)[1];
-      };
-      if (vAt(step) - vAt(-step) < 0) dv = -dv;
+      // dtau points away from the medial sheet on both of its sides, and at the crest it
+      // turns into the sheet's plane, so [du dv dtau] jumps by 180 degrees across the
+      // sheet and by 90 at the rim. Neighbourhoods need one continuous frame: take the
+      // second axis along grad v (v is continuous through the whole object), made
+      // orthogonal to du; the third is du x that. Where grad v vanishes, dv is used.
+      Vec3 gi = Vec3::Zero();
+      for (int d = 0; d < 3; ++d) {
+        int o[3] = {0, 0, 0};
+        o[d] = 1;
+        bool hp = g.contains(i + o[0], j + o[1], k + o[2]) && field.mask.at(i + o[0], j + o[1], k + o[2]);
+        bool hm = g.contains(i - o[0], j - o[1], k - o[2]) && field.mask.at(i - o[0], j - o[1], k - o[2]);
+        double vp = hp ? field.x2u.at(i + o[0], j + o[1], k + o[2])[1] : field.x2u[n][1];
+        double vm = hm ? field.x2u.at(i - o[0], j - o[1], k - o[2])[1] : field.x2u[n][1];
+        gi[d] = (hp && hm) ? 0.5 * (vp - vm) : (vp - vm);
+      }
+      Vec3 dv = toIndex.transpose() * gi;  // d v / d world
+      dv -= dv.dot(du) * du;
+      if (dv.norm() < 1e-9) dv = toVec3(frames.dv[n]);
+      dv.normalize();
       R.col(0) = du;
       R.col(1) = dv;
       R.col(2) = du.cross(dv);
@@ -122,6 +128,37 @@ GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames
     Mat3 Ri;
     for (int c = 0; c < 3; ++c) Ri.col(c) = (toIndex * R.col(c)).normalized();
     cframes[q] = toMat3f(Ri);
+  }
+  // The engine also synthesises a margin of taps/2 voxels around the mask, where the
+  // coordinates have no frame; give those voxels the frame of a neighbour, layer by
+  // layer, so that boundary neighbourhoods see texture in the structure's orientation
+  // (with the identity there, thin tilted structures lost their orientation).
+  if (opt.orient != Orient::None) {
+    std::vector<std::uint8_t> has(cg.voxelCount(), 0);
+    for (std::size_t n = 0; n < g.voxelCount(); ++n) {
+      if (!field.mask[n] || toVec3(frames.du[n]).norm() < 0.5) continue;
+      auto [i, j, k] = g.unlinear(n);
+      std::int64_t q = toCube(i, j, k);
+      if (q >= 0) has[q] = 1;
+    }
+    const std::int64_t sy = cube, sz = static_cast<std::int64_t>(cube) * cube;
+    for (int layer = 0; layer <= margin + 1; ++layer) {
+      std::vector<std::pair<std::int64_t, std::int64_t>> fill;
+      for (std::int64_t q = 0; q < static_cast<std::int64_t>(cg.voxelCount()); ++q) {
+        if (has[q]) continue;
+        auto [a, b, c] = cg.unlinear(static_cast<std::size_t>(q));
+        const std::int64_t nb[6] = {a > 0 ? q - 1 : -1, a + 1 < cube ? q + 1 : -1, b > 0 ? q - sy : -1,
+                                    b + 1 < cube ? q + sy : -1, c > 0 ? q - sz : -1, c + 1 < cube ? q + sz : -1};
+        for (std::int64_t m : nb)
+          if (m >= 0 && has[m]) {
+            fill.emplace_back(q, m);
+            break;
+          }
+      }
+      if (fill.empty()) break;
+      for (auto [q, m] : fill) cframes[q] = cframes[m];
+      for (auto [q, m] : fill) has[q] = 1;
+    }
   }
   // exemplars: x slice (cross-section) <- across, y and z slices <- along
   Exemplar along{mat.along, std::nullopt, mat.transition};

@@ -7,12 +7,14 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -40,11 +42,15 @@ std::string readText(const fs::path& p) {
 
 // ------------------------------------------------------------------ processes
 
-// Runs argv in its own process group with stdout/stderr to `log`; returns the pid.
+// Runs argv in its own process group with stdout/stderr to `log`; returns the pid. The
+// child gets SIGKILL when this process dies (e.g. a ctest timeout), so no server or browser
+// outlives the test. Call from the main thread only: ITK's fork handlers deadlock when two
+// threads fork at once, and the death signal follows the forking thread.
 pid_t spawn(const std::vector<std::string>& argv, const fs::path& log, const std::vector<std::string>& env = {}) {
   pid_t pid = ::fork();
   if (pid == 0) {
     ::setpgid(0, 0);
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
     int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     if (fd >= 0) {
       ::dup2(fd, 1);
@@ -217,8 +223,8 @@ std::string chromiumPath() {
   return "";
 }
 
-// A headless screenshot of url into png; returns chromium's exit code (-1: timed out).
-int screenshot(const std::string& chromium, const std::string& url, const fs::path& png, const fs::path& work) {
+// Starts a headless screenshot of url into png; returns the browser's pid.
+pid_t startScreenshot(const std::string& chromium, const std::string& url, const fs::path& png, const fs::path& work) {
   fs::path profile = work / ("profile-" + png.stem().string());
   fs::create_directories(profile);
   std::vector<std::string> argv{chromium,
@@ -238,7 +244,7 @@ int screenshot(const std::string& chromium, const std::string& url, const fs::pa
                                 "--virtual-time-budget=15000",
                                 "--screenshot=" + png.string(),
                                 url};
-  return waitFor(spawn(argv, work / (png.stem().string() + ".chromium.log")), 40);
+  return spawn(argv, work / (png.stem().string() + ".chromium.log"));
 }
 
 // ------------------------------------------------------------------ tests
@@ -373,7 +379,7 @@ TEST(ViewCli, BadInputsGiveOneLineErrorsAndNoFiles) {
 TEST(ViewCli, WritesThePageTheModuleAndAnRgbaOverlay) {
   fs::path dir = testutil::tempDir("view-page");
   writeScene(dir, true);
-  CliRun r = runCli({"view", dir.string(), "--no-serve"}, dir.parent_path() / (dir.filename().string() + ".log"));
+  CliRun r = runCli({"view", dir.string(), "--no-serve", "--mha"}, dir.parent_path() / (dir.filename().string() + ".log"));
   if (r.rc != 0 && r.log.find("niivue is not installed") != std::string::npos)
     GTEST_SKIP() << "niivue is not installed (the build's npm step needs network): " << r.log;
   ASSERT_EQ(r.rc, 0) << r.log;
@@ -394,6 +400,9 @@ TEST(ViewCli, WritesThePageTheModuleAndAnRgbaOverlay) {
     opaque += inside;
   }
   EXPECT_GT(opaque, 5000);
+  // --mha: the same volumes as MetaImage for ParaView, geometry kept.
+  EXPECT_EQ(readImageInfo(dir / "viewer" / "overlay.mha").components, 4);
+  EXPECT_TRUE(sameGrid(readImageInfo(dir / "viewer" / "ct.mha").grid, rgb.grid));
   for (const auto& e : fs::directory_iterator(dir))
     EXPECT_NE(e.path().filename().string().rfind(".anatex-staging", 0), 0u) << "staging folder left";
   fs::remove_all(dir);
@@ -417,12 +426,13 @@ TEST(ViewBrowser, HeadlessChromiumShowsTheTexturedOverlayAndTheControlDoesNot) {
   ServerProcess s1(withTex, work / "serve1.log"), s2(control, work / "serve2.log");
   ASSERT_FALSE(s1.url.empty()) << readText(work / "serve1.log");
   ASSERT_FALSE(s2.url.empty()) << readText(work / "serve2.log");
-  // Both screenshots at once: each is mostly SwiftShader waiting on one core.
-  int rc1 = -3, rc2 = -3;
-  std::thread t1([&] { rc1 = screenshot(chromium, s1.url + "?ui=0", work / "textured.png", work); });
-  std::thread t2([&] { rc2 = screenshot(chromium, s2.url + "?ui=0", work / "control.png", work); });
-  t1.join();
-  t2.join();
+  // Both screenshots at once (each is mostly SwiftShader on one core), 40 s at most.
+  auto t0 = std::chrono::steady_clock::now();
+  pid_t b1 = startScreenshot(chromium, s1.url + "?ui=0", work / "textured.png", work);
+  pid_t b2 = startScreenshot(chromium, s2.url + "?ui=0", work / "control.png", work);
+  int rc1 = waitFor(b1, 40);
+  double left = 40 - std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  int rc2 = waitFor(b2, std::max(left, 1.0));
   EXPECT_EQ(s1.stop(), 0) << "the server did not stop cleanly on SIGTERM";
   EXPECT_EQ(s2.stop(), 0);
   ASSERT_EQ(rc1, 0) << readText(work / "textured.chromium.log");

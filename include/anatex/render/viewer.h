@@ -9,7 +9,7 @@
 //
 // Page query parameters, all optional, override the defaults below per load:
 //   az, el    camera azimuth / elevation in degrees
-//   clip      clip-plane depth (0 .. 1.73 from the volume centre; > 2 disables it)
+//   clip      clip-plane depth (-1.5 .. 1.5 from the volume centre; > 2 disables it)
 //   clipaz, clipel  clip-plane azimuth / elevation in degrees
 //   ui=0      hide the control panel (for screenshots)
 // When the scene is drawn the page sets `window.anatexReady = true` and the document

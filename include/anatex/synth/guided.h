@@ -13,9 +13,12 @@
 //   none : the identity (axis-aligned Kopf 2007);
 //   du   : the smallest rotation taking the grid's x axis to du (a 3-D rotation from du
 //          alone; the roll about du is arbitrary);
-//   full : R_w = [du dv dtau] (orthonormal, coords/frames.h), with the sign of dv (and
-//          so of dtau = du x dv) chosen along +grad v, so that the frame does not turn
-//          by 180 degrees across the medial sheet (where dtau changes sign).
+//   full : R_w = [du, e_v, du x e_v] with e_v = grad v made orthogonal to du: the model
+//          frame of coords/frames.h made continuous. (Its dtau changes sign across the
+//          medial sheet and turns into the sheet's plane at the crest, so [du dv dtau]
+//          itself jumps there, which breaks neighbourhoods that straddle the sheet.)
+// In both rotated modes the engine's margin around the mask takes the frame of the
+// nearest mask voxel, so neighbourhoods at the boundary see the structure's orientation.
 // (The paper's third comparison, Chen et al. 2009's per-slice 2-D rotation, needs a
 // different rotation per slice and is not offered by the engine yet.)
 // Exemplar mapping under R_w: the slice orthogonal to du (the cross-section, spanned by
