@@ -34,5 +34,6 @@ void registerSynth(CLI::App&);
 void registerMetrics(CLI::App&);
 void registerDemo(CLI::App& app);
 void registerView(CLI::App&);
+void registerRun(CLI::App& app);
 
 }  // namespace anatex::cli

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   anatex::cli::registerSynth(app);
   anatex::cli::registerMetrics(app);
   anatex::cli::registerDemo(app);
+  anatex::cli::registerRun(app);
   anatex::cli::registerView(app);
   try {
     app.parse(argc, argv);

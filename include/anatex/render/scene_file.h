@@ -1,0 +1,114 @@
+#pragma once
+// Scene files: the JSON that `anatex run SCENE.json --out DIR` reads (docs/scenes.md has
+// the schema, every field with its type and default, and a full example).
+//
+// A scene names an optional CT, the structures (each an m-rep, or a label map and a
+// label value) with their materials (exemplar images per direction, orientation,
+// material regions), and the render settings (cuts along / through each structure, one
+// 3-D cutaway with clipping planes, image size, CT window).
+//
+// Paths in a scene are relative to the scene file's folder (absolute paths are kept).
+//
+// Errors: anatex::Error, one line "FILE: FIELD.PATH: problem", e.g.
+//   "scene.json: structures[1].value: label 7 is not in seg.nii.gz (values present: 0, 5, 86)"
+//   "scene.json: structures[0].material.exemplar: no such file ex/brick.png"
+//   "scene.json: structures[2].label: expected a string, got number"
+// parseScene() checks the JSON's shape and types (and unknown fields); validate() checks
+// the files (they exist and read), the label values, the structure names the clipping
+// planes refer to, and that every structure's world box overlaps the CT's. Both run
+// before any work starts, so a bad scene is refused without touching --out.
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "anatex/coords/regions.h"
+#include "anatex/core/types.h"
+#include "anatex/render/scene.h"
+
+namespace anatex {
+
+// An exemplar: an image file, or a generated one ("generated:stripes", "generated:blobs").
+struct SceneExemplar {
+  std::string text;             // as written in the scene
+  std::filesystem::path path;   // resolved image path (empty for generated ones)
+  std::string generated;        // "stripes" or "blobs" (empty for files)
+};
+
+struct SceneMaterial {
+  SceneExemplar exemplar;                       // "exemplar" (required)
+  std::optional<SceneExemplar> exemplarAcross;  // "exemplar_across"
+  RGB8 colour{200, 110, 100};                   // "colour": tint of generated exemplars
+  double period = 8;                            // "period": px, of generated exemplars
+  std::string orient = "full";                  // "orient": "full", "du" or "none"
+  bool colourTransfer = true;                   // "colour_transfer"
+  std::optional<RegionOptions> regions;         // "regions": {"axis", "thresholds", "transition_width"}
+};
+
+struct SceneStructure {
+  std::string name;                 // "name": also the output sub-folder; [A-Za-z0-9_.-]
+  std::filesystem::path mrep;       // "mrep" (resolved), or
+  std::filesystem::path label;      // "label" (resolved) with
+  int value = 0;                    // "value"
+  std::string mrepText, labelText;  // as written
+  SceneMaterial material;
+  bool isLabel() const { return !label.empty(); }
+};
+
+// A clipping plane of the cutaway: explicit, or "along"/"through" a structure.
+struct SceneClip {
+  Plane plane;            // {"point": [x,y,z], "normal": [x,y,z]} (world LPS mm)
+  std::string structure;  // {"structure": NAME, "kind": "along"|"through", "flip": false}
+  std::string kind;
+  bool flip = false;      // reverse the structure plane's normal
+  bool fromStructure() const { return !structure.empty(); }
+};
+
+struct SceneRender {
+  std::vector<std::string> cuts{"along", "through"};  // "cuts": per structure
+  double cutPixelMm = 0;       // "cut_pixel_mm": 0 = a quarter of the structure's smallest spacing
+  double cutMarginMm = 12;     // "cut_margin_mm"
+  bool cutaway = true;         // "cutaway": false turns it off; an object sets it up
+  double azimuth = 25, elevation = 20, zoom = 1.0;  // "cutaway": {"azimuth", "elevation", "zoom"}
+  std::vector<SceneClip> clip;                       // "cutaway": {"clip": [...]}, at most 6
+  bool wedge = false;                                // "cutaway": {"wedge"}
+  double ctFaceOpacity = 0.35;                       // "cutaway": {"ct_face_opacity"}
+  int width = 512, height = 512;                     // "size": [w, h] of the cutaway
+  CtWindow window;                                   // "ct_window": {"width", "level"}
+};
+
+struct Scene {
+  std::filesystem::path file;  // the scene file, as given
+  std::filesystem::path dir;   // its folder (paths resolve against it)
+  std::filesystem::path ct;    // "ct" (resolved; empty: none)
+  std::string ctText;
+  std::vector<SceneStructure> structures;  // "structures": at least one
+  SceneRender render;                      // "render"
+  double marginMm = 6;                     // "margin_mm": around each structure's grid
+  double spacingMm = 0;                    // "spacing_mm": m-rep grids (0: the CT's smallest spacing, or 1)
+  int exemplarSize = 64;                   // "synth": {"exemplar_size"}
+  int levels = 3;                          // "synth": {"levels"}
+  std::optional<std::uint64_t> seed;       // "seed" (overrides --seed)
+  nlohmann::json source;                   // the JSON as read
+
+  // Files exist and read, label values are present, clip structures exist, structure
+  // boxes overlap the CT. Throws anatex::Error "FILE: FIELD: problem".
+  void validate() const;
+  // The structure called `name`, or nullptr.
+  const SceneStructure* find(const std::string& name) const;
+};
+
+// Checks the JSON's shape and types; resolves paths against file's folder.
+Scene parseScene(const nlohmann::json& j, const std::filesystem::path& file);
+// readJson (errors name the file and byte) + parseScene.
+Scene readScene(const std::filesystem::path& file);
+
+// The voxels of `labels` equal to `value`, on the labels' grid cropped to their bounding
+// box grown by marginMm (clamped to the grid). Throws anatex::Error naming `source`
+// when the value is absent.
+MaskVolume cropLabel(const Volume<std::int32_t>& labels, int value, double marginMm, const std::string& source);
+
+}  // namespace anatex

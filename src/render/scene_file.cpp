@@ -1,0 +1,476 @@
+// Scene files (render/scene_file.h; schema in docs/scenes.md).
+#include "anatex/render/scene_file.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <set>
+
+#include "anatex/core/error.h"
+#include "anatex/io/image_io.h"
+#include "anatex/io/report.h"
+#include "anatex/medial/interpolate.h"
+#include "anatex/medial/mrep_io.h"
+
+namespace anatex {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+struct Ctx {
+  std::string file;
+  [[noreturn]] void bad(const std::string& field, const std::string& msg) const {
+    fail("{}: {}: {}", file, field, msg);
+  }
+};
+
+std::string typeName(const json& j) {
+  if (j.is_null()) return "null";
+  if (j.is_boolean()) return "a boolean";
+  if (j.is_number()) return "a number";
+  if (j.is_string()) return "a string";
+  if (j.is_array()) return "a list";
+  return "an object";
+}
+
+void expectObject(const Ctx& c, const json& j, const std::string& field, const std::set<std::string>& known) {
+  if (!j.is_object()) c.bad(field, "expected an object, got " + typeName(j));
+  for (const auto& [k, v] : j.items())
+    if (!known.count(k) && k != "comment") {
+      std::string list;
+      for (const auto& n : known) list += (list.empty() ? "" : ", ") + n;
+      c.bad(field.empty() ? k : field + "." + k, "unknown field (known: " + list + ")");
+    }
+}
+
+std::string sub(const std::string& field, const std::string& key) { return field.empty() ? key : field + "." + key; }
+
+std::string getString(const Ctx& c, const json& j, const std::string& field) {
+  if (!j.is_string()) c.bad(field, "expected a string, got " + typeName(j));
+  return j.get<std::string>();
+}
+double getNumber(const Ctx& c, const json& j, const std::string& field) {
+  if (!j.is_number()) c.bad(field, "expected a number, got " + typeName(j));
+  const double v = j.get<double>();
+  if (!std::isfinite(v)) c.bad(field, "expected a finite number");
+  return v;
+}
+int getInt(const Ctx& c, const json& j, const std::string& field) {
+  if (!j.is_number_integer() && !j.is_number_unsigned()) c.bad(field, "expected an integer, got " + typeName(j));
+  const long long v = j.get<long long>();
+  if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) c.bad(field, "out of range");
+  return static_cast<int>(v);
+}
+bool getBool(const Ctx& c, const json& j, const std::string& field) {
+  if (!j.is_boolean()) c.bad(field, "expected true or false, got " + typeName(j));
+  return j.get<bool>();
+}
+Vec3 getVec3(const Ctx& c, const json& j, const std::string& field) {
+  if (!j.is_array() || j.size() != 3) c.bad(field, "expected a list of 3 numbers");
+  Vec3 v;
+  for (int k = 0; k < 3; ++k) v[k] = getNumber(c, j[k], fmt::format("{}[{}]", field, k));
+  return v;
+}
+
+fs::path resolve(const fs::path& dir, const std::string& p) {
+  fs::path q(p);
+  return q.is_absolute() ? q : (dir / q).lexically_normal();
+}
+
+SceneExemplar parseExemplar(const Ctx& c, const json& j, const std::string& field, const fs::path& dir) {
+  SceneExemplar e;
+  e.text = getString(c, j, field);
+  if (e.text.rfind("generated:", 0) == 0) {
+    e.generated = e.text.substr(10);
+    if (e.generated != "stripes" && e.generated != "blobs")
+      c.bad(field, "unknown generated exemplar \"" + e.text + "\" (generated:stripes, generated:blobs)");
+  } else {
+    if (e.text.empty()) c.bad(field, "empty path");
+    e.path = resolve(dir, e.text);
+  }
+  return e;
+}
+
+SceneMaterial parseMaterial(const Ctx& c, const json& j, const std::string& field, const fs::path& dir) {
+  expectObject(c, j, field,
+               {"exemplar", "exemplar_across", "colour", "period", "orient", "colour_transfer", "regions"});
+  SceneMaterial m;
+  if (!j.contains("exemplar")) c.bad(sub(field, "exemplar"), "missing (an image path or generated:stripes/blobs)");
+  m.exemplar = parseExemplar(c, j["exemplar"], sub(field, "exemplar"), dir);
+  if (j.contains("exemplar_across"))
+    m.exemplarAcross = parseExemplar(c, j["exemplar_across"], sub(field, "exemplar_across"), dir);
+  if (j.contains("colour")) {
+    const json& col = j["colour"];
+    const std::string f = sub(field, "colour");
+    if (!col.is_array() || col.size() != 3) c.bad(f, "expected [r, g, b] with values 0..255");
+    for (int k = 0; k < 3; ++k) {
+      const int v = getInt(c, col[k], fmt::format("{}[{}]", f, k));
+      if (v < 0 || v > 255) c.bad(fmt::format("{}[{}]", f, k), "must be in 0..255");
+      m.colour[k] = static_cast<std::uint8_t>(v);
+    }
+  }
+  if (j.contains("period")) {
+    m.period = getNumber(c, j["period"], sub(field, "period"));
+    if (!(m.period >= 2 && m.period <= 64)) c.bad(sub(field, "period"), "must be in [2, 64] px");
+  }
+  if (j.contains("orient")) {
+    m.orient = getString(c, j["orient"], sub(field, "orient"));
+    if (m.orient != "full" && m.orient != "du" && m.orient != "none")
+      c.bad(sub(field, "orient"), "expected \"full\", \"du\" or \"none\", got \"" + m.orient + "\"");
+  }
+  if (j.contains("colour_transfer")) m.colourTransfer = getBool(c, j["colour_transfer"], sub(field, "colour_transfer"));
+  if (j.contains("regions")) {
+    const std::string f = sub(field, "regions");
+    const json& r = j["regions"];
+    expectObject(c, r, f, {"axis", "thresholds", "transition_width"});
+    RegionOptions ro;
+    if (r.contains("axis")) {
+      ro.axis = getString(c, r["axis"], f + ".axis");
+      if (ro.axis != "u" && ro.axis != "v" && ro.axis != "tau") c.bad(f + ".axis", "expected \"u\", \"v\" or \"tau\"");
+    }
+    if (r.contains("thresholds")) {
+      const json& t = r["thresholds"];
+      if (!t.is_array()) c.bad(f + ".thresholds", "expected a list of numbers, got " + typeName(t));
+      ro.thresholds.clear();
+      for (std::size_t k = 0; k < t.size(); ++k) {
+        const std::string fk = fmt::format("{}.thresholds[{}]", f, k);
+        const double v = getNumber(c, t[k], fk);
+        if (!(v > 0 && v < 1)) c.bad(fk, "must be in (0, 1)");
+        if (!ro.thresholds.empty() && v <= ro.thresholds.back()) c.bad(fk, "thresholds must increase");
+        ro.thresholds.push_back(v);
+      }
+    }
+    if (r.contains("transition_width")) {
+      ro.transitionWidth = getNumber(c, r["transition_width"], f + ".transition_width");
+      if (!(ro.transitionWidth > 0 && ro.transitionWidth <= 1)) c.bad(f + ".transition_width", "must be in (0, 1]");
+    }
+    m.regions = ro;
+  }
+  return m;
+}
+
+SceneClip parseClip(const Ctx& c, const json& j, const std::string& field) {
+  expectObject(c, j, field, {"point", "normal", "structure", "kind", "flip"});
+  SceneClip cl;
+  if (j.contains("structure")) {
+    if (j.contains("point") || j.contains("normal"))
+      c.bad(field, "give either {\"point\", \"normal\"} or {\"structure\", \"kind\"}, not both");
+    cl.structure = getString(c, j["structure"], field + ".structure");
+    if (!j.contains("kind")) c.bad(field + ".kind", "missing (\"along\" or \"through\")");
+    cl.kind = getString(c, j["kind"], field + ".kind");
+    if (cl.kind != "along" && cl.kind != "through")
+      c.bad(field + ".kind", "expected \"along\" or \"through\", got \"" + cl.kind + "\"");
+    if (j.contains("flip")) cl.flip = getBool(c, j["flip"], field + ".flip");
+  } else {
+    if (!j.contains("point") || !j.contains("normal"))
+      c.bad(field, "expected {\"point\": [x,y,z], \"normal\": [x,y,z]} or {\"structure\": NAME, \"kind\": ...}");
+    if (j.contains("kind") || j.contains("flip")) c.bad(field, "\"kind\"/\"flip\" need \"structure\"");
+    cl.plane.point = getVec3(c, j["point"], field + ".point");
+    cl.plane.normal = getVec3(c, j["normal"], field + ".normal");
+    if (cl.plane.normal.norm() < 1e-9) c.bad(field + ".normal", "must not be zero");
+  }
+  return cl;
+}
+
+SceneRender parseRender(const Ctx& c, const json& j) {
+  const std::string field = "render";
+  expectObject(c, j, field, {"cuts", "cut_pixel_mm", "cut_margin_mm", "cutaway", "size", "ct_window"});
+  SceneRender r;
+  if (j.contains("cuts")) {
+    const json& cu = j["cuts"];
+    if (!cu.is_array()) c.bad("render.cuts", "expected a list of \"along\"/\"through\", got " + typeName(cu));
+    r.cuts.clear();
+    for (std::size_t k = 0; k < cu.size(); ++k) {
+      const std::string f = fmt::format("render.cuts[{}]", k);
+      const std::string s = getString(c, cu[k], f);
+      if (s != "along" && s != "through") c.bad(f, "expected \"along\" or \"through\", got \"" + s + "\"");
+      if (std::find(r.cuts.begin(), r.cuts.end(), s) != r.cuts.end()) c.bad(f, "\"" + s + "\" given twice");
+      r.cuts.push_back(s);
+    }
+  }
+  if (j.contains("cut_pixel_mm")) {
+    r.cutPixelMm = getNumber(c, j["cut_pixel_mm"], "render.cut_pixel_mm");
+    if (!(r.cutPixelMm > 0 && r.cutPixelMm <= 20)) c.bad("render.cut_pixel_mm", "must be in (0, 20]");
+  }
+  if (j.contains("cut_margin_mm")) {
+    r.cutMarginMm = getNumber(c, j["cut_margin_mm"], "render.cut_margin_mm");
+    if (!(r.cutMarginMm >= 0 && r.cutMarginMm <= 500)) c.bad("render.cut_margin_mm", "must be in [0, 500]");
+  }
+  if (j.contains("size")) {
+    const json& s = j["size"];
+    if (!s.is_array() || s.size() != 2) c.bad("render.size", "expected [width, height]");
+    r.width = getInt(c, s[0], "render.size[0]");
+    r.height = getInt(c, s[1], "render.size[1]");
+    if (r.width < 16 || r.width > 8192) c.bad("render.size[0]", "must be in 16..8192");
+    if (r.height < 16 || r.height > 8192) c.bad("render.size[1]", "must be in 16..8192");
+  }
+  if (j.contains("ct_window")) {
+    const json& w = j["ct_window"];
+    expectObject(c, w, "render.ct_window", {"width", "level"});
+    if (w.contains("width")) r.window.width = getNumber(c, w["width"], "render.ct_window.width");
+    if (w.contains("level")) r.window.level = getNumber(c, w["level"], "render.ct_window.level");
+    if (!(r.window.width > 0)) c.bad("render.ct_window.width", "must be > 0");
+  }
+  if (j.contains("cutaway")) {
+    const json& ca = j["cutaway"];
+    if (ca.is_boolean()) {
+      r.cutaway = ca.get<bool>();
+    } else {
+      const std::string f = "render.cutaway";
+      expectObject(c, ca, f, {"azimuth", "elevation", "zoom", "clip", "wedge", "ct_face_opacity"});
+      if (ca.contains("azimuth")) r.azimuth = getNumber(c, ca["azimuth"], f + ".azimuth");
+      if (ca.contains("elevation")) {
+        r.elevation = getNumber(c, ca["elevation"], f + ".elevation");
+        if (std::abs(r.elevation) > 90) c.bad(f + ".elevation", "must be in [-90, 90]");
+      }
+      if (ca.contains("zoom")) {
+        r.zoom = getNumber(c, ca["zoom"], f + ".zoom");
+        if (!(r.zoom > 0 && r.zoom <= 100)) c.bad(f + ".zoom", "must be in (0, 100]");
+      }
+      if (ca.contains("wedge")) r.wedge = getBool(c, ca["wedge"], f + ".wedge");
+      if (ca.contains("ct_face_opacity")) {
+        r.ctFaceOpacity = getNumber(c, ca["ct_face_opacity"], f + ".ct_face_opacity");
+        if (!(r.ctFaceOpacity >= 0 && r.ctFaceOpacity <= 1)) c.bad(f + ".ct_face_opacity", "must be in [0, 1]");
+      }
+      if (ca.contains("clip")) {
+        const json& cl = ca["clip"];
+        if (!cl.is_array()) c.bad(f + ".clip", "expected a list of planes, got " + typeName(cl));
+        if (cl.size() > 6) c.bad(f + ".clip", "at most 6 planes");
+        for (std::size_t k = 0; k < cl.size(); ++k) r.clip.push_back(parseClip(c, cl[k], fmt::format("{}.clip[{}]", f, k)));
+      }
+    }
+  }
+  return r;
+}
+
+bool safeName(const std::string& n) {
+  if (n.empty() || n == "." || n == "..") return false;
+  return std::all_of(n.begin(), n.end(), [](char ch) {
+    return (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') || ch == '_' ||
+           ch == '-' || ch == '.';
+  });
+}
+
+// World axis-aligned box of a grid's voxels (corners +- half a voxel).
+Box3 gridBox(const Grid& g) {
+  Box3 b;
+  b.lo = Vec3::Constant(std::numeric_limits<double>::infinity());
+  b.hi = -b.lo;
+  for (int c = 0; c < 8; ++c) {
+    Vec3 ijk((c & 1) ? g.size[0] - 0.5 : -0.5, (c & 2) ? g.size[1] - 0.5 : -0.5, (c & 4) ? g.size[2] - 0.5 : -0.5);
+    const Vec3 w = g.indexToWorld(ijk);
+    b.lo = b.lo.cwiseMin(w);
+    b.hi = b.hi.cwiseMax(w);
+  }
+  return b;
+}
+
+bool overlap(const Box3& a, const Box3& b) {
+  for (int k = 0; k < 3; ++k)
+    if (a.hi[k] < b.lo[k] || b.hi[k] < a.lo[k]) return false;
+  return true;
+}
+
+std::string boxText(const Box3& b) {
+  return fmt::format("[{:.0f}, {:.0f}, {:.0f}]..[{:.0f}, {:.0f}, {:.0f}] mm", b.lo[0], b.lo[1], b.lo[2], b.hi[0],
+                     b.hi[1], b.hi[2]);
+}
+
+std::string valuesText(const Volume<std::int32_t>& labels) {
+  std::set<std::int32_t> present(labels.data.begin(), labels.data.end());
+  std::string s;
+  int n = 0;
+  for (auto v : present) {
+    if (n++ == 40) {
+      s += ", ...";
+      break;
+    }
+    s += (s.empty() ? "" : ", ") + std::to_string(v);
+  }
+  return s;
+}
+
+}  // namespace
+
+Scene parseScene(const json& j, const fs::path& file) {
+  Ctx c{file.string()};
+  Scene s;
+  s.file = file;
+  s.dir = file.parent_path().empty() ? fs::path(".") : file.parent_path();
+  s.source = j;
+  if (!j.is_object()) c.bad("(top level)", "expected an object, got " + typeName(j));
+  expectObject(c, j, "", {"ct", "structures", "render", "margin_mm", "spacing_mm", "synth", "seed"});
+  if (j.contains("ct")) {
+    s.ctText = getString(c, j["ct"], "ct");
+    if (s.ctText.empty()) c.bad("ct", "empty path");
+    s.ct = resolve(s.dir, s.ctText);
+  }
+  if (j.contains("margin_mm")) {
+    s.marginMm = getNumber(c, j["margin_mm"], "margin_mm");
+    if (!(s.marginMm >= 0 && s.marginMm <= 100)) c.bad("margin_mm", "must be in [0, 100]");
+  }
+  if (j.contains("spacing_mm")) {
+    s.spacingMm = getNumber(c, j["spacing_mm"], "spacing_mm");
+    if (!(s.spacingMm >= 0.25 && s.spacingMm <= 8)) c.bad("spacing_mm", "must be in [0.25, 8]");
+  }
+  if (j.contains("seed")) {
+    if (!j["seed"].is_number_unsigned() && !(j["seed"].is_number_integer() && j["seed"].get<long long>() >= 0))
+      c.bad("seed", "expected a non-negative integer, got " + typeName(j["seed"]));
+    s.seed = j["seed"].get<std::uint64_t>();
+  }
+  if (j.contains("synth")) {
+    const json& sy = j["synth"];
+    expectObject(c, sy, "synth", {"exemplar_size", "levels"});
+    if (sy.contains("exemplar_size")) {
+      s.exemplarSize = getInt(c, sy["exemplar_size"], "synth.exemplar_size");
+      if (s.exemplarSize < 16 || s.exemplarSize > 512) c.bad("synth.exemplar_size", "must be in 16..512");
+    }
+    if (sy.contains("levels")) {
+      s.levels = getInt(c, sy["levels"], "synth.levels");
+      if (s.levels < 1 || s.levels > 5) c.bad("synth.levels", "must be in 1..5");
+    }
+  }
+  if (!j.contains("structures")) c.bad("structures", "missing (a list of structures)");
+  const json& st = j["structures"];
+  if (!st.is_array()) c.bad("structures", "expected a list, got " + typeName(st));
+  if (st.empty()) c.bad("structures", "needs at least one structure");
+  std::set<std::string> names;
+  for (std::size_t i = 0; i < st.size(); ++i) {
+    const std::string f = fmt::format("structures[{}]", i);
+    const json& e = st[i];
+    expectObject(c, e, f, {"name", "mrep", "label", "value", "material"});
+    SceneStructure S;
+    if (!e.contains("name")) c.bad(f + ".name", "missing");
+    S.name = getString(c, e["name"], f + ".name");
+    if (!safeName(S.name)) c.bad(f + ".name", "\"" + S.name + "\" must be letters, digits, '_', '-' or '.' (a folder name)");
+    if (!names.insert(S.name).second) c.bad(f + ".name", "\"" + S.name + "\" is used twice");
+    const bool hasM = e.contains("mrep"), hasL = e.contains("label");
+    if (hasM == hasL) c.bad(f, "give either \"mrep\" (a path) or \"label\" (a path) with \"value\"");
+    if (hasM) {
+      if (e.contains("value")) c.bad(f + ".value", "only with \"label\"");
+      S.mrepText = getString(c, e["mrep"], f + ".mrep");
+      if (S.mrepText.empty()) c.bad(f + ".mrep", "empty path");
+      S.mrep = resolve(s.dir, S.mrepText);
+    } else {
+      S.labelText = getString(c, e["label"], f + ".label");
+      if (S.labelText.empty()) c.bad(f + ".label", "empty path");
+      S.label = resolve(s.dir, S.labelText);
+      if (!e.contains("value")) c.bad(f + ".value", "missing (the label value, an integer)");
+      S.value = getInt(c, e["value"], f + ".value");
+    }
+    if (!e.contains("material")) c.bad(f + ".material", "missing");
+    S.material = parseMaterial(c, e["material"], f + ".material", s.dir);
+    s.structures.push_back(std::move(S));
+  }
+  if (j.contains("render")) s.render = parseRender(c, j["render"]);
+  return s;
+}
+
+Scene readScene(const fs::path& file) { return parseScene(readJson(file), file); }
+
+const SceneStructure* Scene::find(const std::string& name) const {
+  for (const auto& s : structures)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+void Scene::validate() const {
+  Ctx c{file.string()};
+  auto needFile = [&](const fs::path& p, const std::string& field) {
+    std::error_code ec;
+    if (!fs::exists(p, ec)) c.bad(field, "no such file " + p.string());
+  };
+  auto wrap = [&](const std::string& field, auto&& f) {
+    try {
+      return f();
+    } catch (const Error& e) {
+      c.bad(field, e.what());
+    }
+  };
+  std::optional<Box3> ctBox;
+  if (!ct.empty()) {
+    needFile(ct, "ct");
+    const ImageInfo info = wrap("ct", [&] { return readImageInfo(ct); });
+    if (info.components != 1) c.bad("ct", ct.string() + " has " + std::to_string(info.components) + " components, expected 1");
+    ctBox = gridBox(info.grid);
+  }
+  std::map<fs::path, Volume<std::int32_t>> labelMaps;
+  for (std::size_t i = 0; i < structures.size(); ++i) {
+    const SceneStructure& S = structures[i];
+    const std::string f = fmt::format("structures[{}]", i);
+    Box3 box;
+    if (S.isLabel()) {
+      needFile(S.label, f + ".label");
+      auto it = labelMaps.find(S.label);
+      if (it == labelMaps.end())
+        it = labelMaps.emplace(S.label, wrap(f + ".label", [&] { return readImage<std::int32_t>(S.label); })).first;
+      const Volume<std::int32_t>& L = it->second;
+      Vec3 lo = Vec3::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+      bool any = false;
+      for (std::size_t n = 0; n < L.size(); ++n)
+        if (L[n] == S.value) {
+          any = true;
+          const Index3 q = L.grid.unlinear(n);
+          const Vec3 w(q[0], q[1], q[2]);
+          lo = lo.cwiseMin(w);
+          hi = hi.cwiseMax(w);
+        }
+      if (!any)
+        c.bad(f + ".value", fmt::format("label {} is not in {} (values present: {})", S.value, S.labelText, valuesText(L)));
+      Grid g = L.grid;
+      g.origin = g.indexToWorld(lo);
+      for (int k = 0; k < 3; ++k) g.size[k] = static_cast<int>(hi[k] - lo[k]) + 1;
+      box = gridBox(g);
+    } else {
+      needFile(S.mrep, f + ".mrep");
+      const MRep m = wrap(f + ".mrep", [&] { return readMRep(S.mrep); });
+      box = wrap(f + ".mrep", [&] { return boundingBox(m, 0.0); });
+    }
+    if (ctBox && !overlap(box, *ctBox))
+      c.bad(S.isLabel() ? f + ".label" : f + ".mrep",
+            fmt::format("the structure ({}) does not overlap the CT {} ({})", boxText(box), ctText, boxText(*ctBox)));
+    const auto checkExemplar = [&](const SceneExemplar& e, const std::string& field) {
+      if (!e.generated.empty()) return;
+      needFile(e.path, field);
+    };
+    checkExemplar(S.material.exemplar, f + ".material.exemplar");
+    if (S.material.exemplarAcross) checkExemplar(*S.material.exemplarAcross, f + ".material.exemplar_across");
+  }
+  for (std::size_t k = 0; k < render.clip.size(); ++k) {
+    const SceneClip& cl = render.clip[k];
+    if (cl.fromStructure() && !find(cl.structure))
+      c.bad(fmt::format("render.cutaway.clip[{}].structure", k), "no structure called \"" + cl.structure + "\"");
+  }
+}
+
+MaskVolume cropLabel(const Volume<std::int32_t>& labels, int value, double marginMm, const std::string& source) {
+  const Grid& G = labels.grid;
+  Index3 lo{G.size[0], G.size[1], G.size[2]}, hi{-1, -1, -1};
+  for (int k = 0; k < G.size[2]; ++k)
+    for (int j = 0; j < G.size[1]; ++j)
+      for (int i = 0; i < G.size[0]; ++i)
+        if (labels.at(i, j, k) == value) {
+          lo = {std::min(lo[0], i), std::min(lo[1], j), std::min(lo[2], k)};
+          hi = {std::max(hi[0], i), std::max(hi[1], j), std::max(hi[2], k)};
+        }
+  if (hi[0] < 0) fail("{}: label value {} is not in the image (values present: {})", source, value, valuesText(labels));
+  for (int a = 0; a < 3; ++a) {
+    const int m = static_cast<int>(std::ceil(marginMm / G.spacing[a]));
+    lo[a] = std::max(0, lo[a] - m);
+    hi[a] = std::min(G.size[a] - 1, hi[a] + m);
+  }
+  Grid g = G;
+  g.origin = G.indexToWorld(lo[0], lo[1], lo[2]);
+  g.size = {hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1};
+  MaskVolume mask(g, 0);
+  for (int k = 0; k < g.size[2]; ++k)
+    for (int j = 0; j < g.size[1]; ++j)
+      for (int i = 0; i < g.size[0]; ++i)
+        mask.at(i, j, k) = labels.at(lo[0] + i, lo[1] + j, lo[2] + k) == value ? 1 : 0;
+  return mask;
+}
+
+}  // namespace anatex

@@ -1,0 +1,378 @@
+// `anatex run SCENE.json --out DIR` (apps/anatex/cmd_run.cpp, render/scene_file.h,
+// docs/scenes.md), driven through the shell as a user drives it:
+//  * a small synthetic scene (a label structure and an m-rep structure over a CT): the
+//    exports read back through io/image_io.h with the right pixel type and the
+//    coordinates' grid, alpha is 0 exactly outside the mask, the textures are coloured;
+//  * bad scenes are refused before any work with one line naming the file and field,
+//    and --out is left untouched;
+//  * the TotalSegmentator example (examples/totalsegmentator.json) on ../shared/data.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "anatex/core/grid.h"
+#include "anatex/io/image_io.h"
+#include "anatex/io/report.h"
+#include "anatex/medial/mrep_io.h"
+#include "anatex/phantom/phantoms.h"
+#include "anatex/render/scene_file.h"
+#include "test_util.h"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+std::string shq(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(f), {});
+}
+
+struct RunResult {
+  int rc = -1;
+  std::string err;
+  std::string describe() const { return "exit " + std::to_string(rc) + "\n--- stderr:\n" + err; }
+};
+
+std::set<std::string> tree(const fs::path& dir) {
+  std::set<std::string> s;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) s.insert(fs::relative(e.path(), dir).string());
+  return s;
+}
+
+class RunScene : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string name = std::string("run-") + ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    dir_ = testutil::tempDir(name);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  RunResult anatex(const std::vector<std::string>& args) {
+    std::string cmd = "cd " + shq(dir_.string()) + " && " + shq(ANATEX_CLI);
+    for (const auto& a : args) cmd += " " + shq(a);
+    const fs::path e = dir_ / "stderr.txt";
+    cmd += " >/dev/null 2>" + shq(e.string()) + " </dev/null";
+    const int status = std::system(cmd.c_str());
+    RunResult r;
+    r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+    r.err = slurp(e);
+    fs::remove(e);
+    return r;
+  }
+
+  // dir_/data: ct.nii.gz (48^3, 2 mm, centred on 0), seg.nii.gz (label 3: an ellipsoid
+  // at x = -26 mm, on the CT's grid), far.nii.gz (label 3, 1 m away), ell.mrep.json (an
+  // ellipsoid m-rep at the origin).
+  void makeData() {
+    const fs::path d = dir_ / "data";
+    fs::create_directories(d);
+    anatex::Grid g;
+    g.size = {48, 48, 48};
+    g.spacing = anatex::Vec3::Constant(2.0);
+    g.origin = anatex::Vec3::Constant(-47.0);
+    anatex::Volume<std::int16_t> ct(g, -1000);
+    anatex::Volume<std::int32_t> seg(g, 0);
+    for (int k = 0; k < 48; ++k)
+      for (int j = 0; j < 48; ++j)
+        for (int i = 0; i < 48; ++i) {
+          const anatex::Vec3 x = g.indexToWorld(i, j, k);
+          if (x.norm() < 44) ct.at(i, j, k) = 40;
+          const anatex::Vec3 q((x[0] + 26) / 10, x[1] / 7, x[2] / 5);
+          if (q.norm() <= 1) seg.at(i, j, k) = 3;
+        }
+    anatex::writeImage(d / "ct.nii.gz", ct);
+    anatex::writeImage(d / "seg.nii.gz", seg);
+    seg.grid.origin += anatex::Vec3(1000, 0, 0);
+    anatex::writeImage(d / "far.nii.gz", seg);
+    anatex::PhantomOptions po;
+    po.shape = "ellipsoid";
+    po.axes = {14, 9, 6};
+    anatex::writeMRepJson(d / "ell.mrep.json", anatex::phantomModel(po));
+  }
+
+  json goodScene() const {
+    return json::parse(R"({
+      "ct": "data/ct.nii.gz",
+      "spacing_mm": 2,
+      "synth": {"exemplar_size": 32},
+      "structures": [
+        {"name": "blob", "label": "data/seg.nii.gz", "value": 3,
+         "material": {"exemplar": "generated:blobs", "colour": [200, 120, 130], "orient": "none"}},
+        {"name": "ell", "mrep": "data/ell.mrep.json",
+         "material": {"exemplar": "generated:stripes", "exemplar_across": "generated:blobs",
+                      "colour": [190, 80, 70], "regions": {"axis": "tau", "thresholds": [0.5]}}}
+      ],
+      "render": {"size": [96, 96], "cutaway": {"clip": [{"structure": "ell", "kind": "along"}]}}
+    })");
+  }
+
+  fs::path writeScene(const json& j, const std::string& name = "scene.json") {
+    std::ofstream(dir_ / name) << j.dump(2);
+    return dir_ / name;
+  }
+
+  // Expects a refusal: exit 1, one stderr line "anatex: error: scene.json: ..." holding
+  // every `needle`, and `out` exactly as before.
+  void expectRefused(const json& scene, const std::vector<std::string>& needles) {
+    writeScene(scene);
+    const fs::path out = dir_ / "out";
+    fs::create_directories(out);
+    std::ofstream(out / "old.txt") << "keep me";
+    const auto before = tree(out);
+    const RunResult r = anatex({"run", "scene.json", "--out", "out", "--quiet"});
+    EXPECT_EQ(r.rc, 1) << r.describe();
+    EXPECT_EQ(r.err.rfind("anatex: error: ", 0), 0u) << r.describe();
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.describe();
+    for (const auto& n : needles) EXPECT_NE(r.err.find(n), std::string::npos) << "missing \"" << n << "\" in " << r.err;
+    EXPECT_EQ(tree(out), before);
+    EXPECT_EQ(slurp(out / "old.txt"), "keep me");
+  }
+
+  fs::path dir_;
+};
+
+// Alpha 255 exactly inside the mask, 0 outside; RGB equal to the RGB export; the
+// texture non-black on (nearly) every mask voxel. Returns the texture coverage.
+double checkExports(const fs::path& d) {
+  using namespace anatex;
+  const Grid coordsGrid = readImageInfo(d / "x2u.nii.gz").grid;
+  const auto mask = readImage<std::uint8_t>(d / "label.nii.gz");
+  EXPECT_TRUE(sameGrid(mask.grid, coordsGrid));
+  const auto rgbNii = readImage<RGB8>(d / "texture.nii.gz");
+  const auto rgbNrrd = readImage<RGB8>(d / "texture.nrrd");
+  EXPECT_EQ(readImageInfo(d / "texture.nii.gz").components, 3);
+  EXPECT_EQ(readImageInfo(d / "texture.nrrd").components, 3);
+  EXPECT_TRUE(sameGrid(rgbNii.grid, coordsGrid)) << rgbNii.grid.toString() << " vs " << coordsGrid.toString();
+  EXPECT_TRUE(sameGrid(rgbNrrd.grid, coordsGrid));
+  EXPECT_EQ(rgbNii.data, rgbNrrd.data);
+  std::size_t inside = 0, coloured = 0;
+  for (const char* f : {"texture_rgba.nii.gz", "texture_rgba.nrrd", "texture_rgba.mha"}) {
+    EXPECT_EQ(readImageInfo(d / f).components, 4) << f;
+    const auto rgba = readImage<RGBA8>(d / f);
+    EXPECT_TRUE(sameGrid(rgba.grid, coordsGrid)) << f;
+    if (rgba.size() != mask.size() || rgbNii.size() != mask.size()) {
+      ADD_FAILURE() << f << ": size differs";
+      continue;
+    }
+    std::size_t wrongAlpha = 0, wrongRgb = 0;
+    inside = coloured = 0;
+    for (std::size_t n = 0; n < mask.size(); ++n) {
+      if (rgba[n][3] != (mask[n] ? 255 : 0)) ++wrongAlpha;
+      if (rgba[n][0] != rgbNii[n][0] || rgba[n][1] != rgbNii[n][1] || rgba[n][2] != rgbNii[n][2]) ++wrongRgb;
+      if (mask[n]) {
+        ++inside;
+        coloured += (rgbNii[n][0] | rgbNii[n][1] | rgbNii[n][2]) != 0;
+      }
+    }
+    EXPECT_EQ(wrongAlpha, 0u) << f;
+    EXPECT_EQ(wrongRgb, 0u) << f;
+  }
+  EXPECT_GT(inside, 0u);
+  return inside ? double(coloured) / inside : 0.0;
+}
+
+// ------------------------------------------------------------------ synthetic scene
+
+TEST_F(RunScene, SyntheticSceneWritesExportsOnTheCoordinatesGrid) {
+  makeData();
+  writeScene(goodScene());
+  const RunResult r = anatex({"run", "scene.json", "--out", "out", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  const fs::path out = dir_ / "out";
+  for (const char* f : {"report.json", "scene.json", "ct.nii.gz", "cutaway.png", "blob/cut-along.png",
+                        "blob/cut-through.png", "ell/cut-along.png", "ell/cut-through.png", "ell/boundary.obj",
+                        "ell/model.mrep.json"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  for (const auto& e : fs::directory_iterator(out)) EXPECT_NE(e.path().filename().string()[0], '.') << e.path();
+  EXPECT_GE(checkExports(out / "blob"), 0.99);
+  EXPECT_GE(checkExports(out / "ell"), 0.99);
+  // The label structure's grid is the label map's, cropped: same spacing and direction,
+  // origin on a voxel of the label map, smaller than the map.
+  const auto g = anatex::readImageInfo(out / "blob" / "texture.nii.gz").grid;
+  const auto seg = anatex::readImageInfo(dir_ / "data" / "seg.nii.gz").grid;
+  EXPECT_LT(g.voxelCount(), seg.voxelCount());
+  EXPECT_TRUE(g.spacing.isApprox(seg.spacing));
+  const anatex::Vec3 idx = seg.worldToIndex(g.origin);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(idx[k], std::round(idx[k]), 1e-3);
+  const json rep = anatex::readJson(out / "report.json");
+  EXPECT_EQ(rep["command"], "run");
+  std::set<std::string> stages;
+  for (const auto& s : rep["stages"]) stages.insert(s["name"].get<std::string>());
+  for (const char* s : {"blob: coordinates", "blob: texture", "ell: coordinates", "ell: texture", "cuts", "cutaway"})
+    EXPECT_TRUE(stages.count(s)) << s << " in " << rep["stages"].dump();
+  EXPECT_GE(rep["figures"]["blob"]["texture_coverage"].get<double>(), 0.99);
+  EXPECT_EQ(rep["figures"]["cutaway"]["clip_planes"], 1);
+  // DIR/scene.json (absolute paths) parses and validates from anywhere.
+  EXPECT_NO_THROW(anatex::readScene(out / "scene.json").validate());
+}
+
+TEST_F(RunScene, SecondRunReusesUnchangedStructures) {
+  makeData();
+  json scene = goodScene();
+  writeScene(scene);
+  ASSERT_EQ(anatex({"run", "scene.json", "--out", "out", "--quiet"}).rc, 0);
+  const fs::path out = dir_ / "out";
+  const std::string blobTexture = slurp(out / "blob" / "texture.nii.gz");
+  // Only the other structure's material and the render settings change.
+  scene["structures"][1]["material"]["colour"] = {90, 80, 190};
+  scene["render"]["cutaway"]["azimuth"] = 60;
+  writeScene(scene);
+  const RunResult r = anatex({"run", "scene.json", "--out", "out", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  const json rep = anatex::readJson(out / "report.json");
+  std::set<std::string> stages;
+  for (const auto& s : rep["stages"]) stages.insert(s["name"].get<std::string>());
+  EXPECT_TRUE(stages.count("blob: cached")) << rep["stages"].dump();
+  EXPECT_FALSE(stages.count("blob: texture")) << rep["stages"].dump();
+  EXPECT_TRUE(stages.count("ell: texture")) << rep["stages"].dump();
+  EXPECT_EQ(rep["figures"]["blob"].value("cached", false), true);
+  EXPECT_GE(rep["figures"]["blob"]["texture_coverage"].get<double>(), 0.99);
+  EXPECT_EQ(slurp(out / "blob" / "texture.nii.gz"), blobTexture);
+  EXPECT_GE(checkExports(out / "blob"), 0.99);
+  EXPECT_GE(checkExports(out / "ell"), 0.99);
+  // --no-cache recomputes, and gives the same bytes (same seed).
+  ASSERT_EQ(anatex({"run", "scene.json", "--out", "out", "--quiet", "--no-cache"}).rc, 0);
+  const json rep2 = anatex::readJson(out / "report.json");
+  bool textured = false;
+  for (const auto& s : rep2["stages"]) textured |= s["name"] == "blob: texture";
+  EXPECT_TRUE(textured);
+  EXPECT_EQ(slurp(out / "blob" / "texture.nii.gz"), blobTexture);
+}
+
+// ------------------------------------------------------------------ bad scenes
+
+TEST_F(RunScene, MissingExemplarIsRefusedNamingTheField) {
+  makeData();
+  json s = goodScene();
+  s["structures"][0]["material"]["exemplar"] = "data/nope.png";
+  expectRefused(s, {"scene.json: structures[0].material.exemplar: no such file", "nope.png"});
+}
+
+TEST_F(RunScene, MissingCtIsRefused) {
+  makeData();
+  json s = goodScene();
+  s["ct"] = "data/missing_ct.nii.gz";
+  expectRefused(s, {"scene.json: ct: no such file", "missing_ct.nii.gz"});
+}
+
+TEST_F(RunScene, WrongTypeIsRefusedNamingTheField) {
+  makeData();
+  json s = goodScene();
+  s["structures"][0]["label"] = 5;
+  expectRefused(s, {"scene.json: structures[0].label: expected a string"});
+  s = goodScene();
+  s["structures"][1]["material"]["regions"]["thresholds"] = "0.5";
+  expectRefused(s, {"structures[1].material.regions.thresholds: expected a list"});
+  s = goodScene();
+  s["render"]["size"] = {96, "x"};
+  expectRefused(s, {"render.size[1]: expected an integer"});
+  s = goodScene();
+  s["structures"][0]["material"]["orient"] = "sideways";
+  expectRefused(s, {"structures[0].material.orient", "sideways"});
+  s = goodScene();
+  s["structures"][0]["colour"] = {1, 2, 3};
+  expectRefused(s, {"structures[0].colour: unknown field"});
+}
+
+TEST_F(RunScene, AbsentLabelValueIsRefusedListingTheValuesPresent) {
+  makeData();
+  json s = goodScene();
+  s["structures"][0]["value"] = 7;
+  expectRefused(s, {"scene.json: structures[0].value: label 7 is not in data/seg.nii.gz", "values present: 0, 3"});
+}
+
+TEST_F(RunScene, StructureOutsideTheCtIsRefused) {
+  makeData();
+  json s = goodScene();
+  s["structures"][0]["label"] = "data/far.nii.gz";
+  expectRefused(s, {"scene.json: structures[0].label: the structure", "does not overlap the CT data/ct.nii.gz"});
+}
+
+TEST_F(RunScene, UnknownClipStructureAndBadJsonAreRefused) {
+  makeData();
+  json s = goodScene();
+  s["render"]["cutaway"]["clip"][0]["structure"] = "spleen";
+  expectRefused(s, {"render.cutaway.clip[0].structure", "spleen"});
+  // Malformed JSON: names the file.
+  std::ofstream(dir_ / "broken.json") << "{\"structures\": [";
+  const RunResult r = anatex({"run", "broken.json", "--out", "out2", "--quiet"});
+  EXPECT_EQ(r.rc, 1) << r.describe();
+  EXPECT_NE(r.err.find("broken.json"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "out2"));
+}
+
+TEST_F(RunScene, UnwritableOutIsRefusedBeforeAnyWork) {
+  makeData();
+  writeScene(goodScene());
+  std::ofstream(dir_ / "afile") << "x";
+  const RunResult r = anatex({"run", "scene.json", "--out", "afile/out", "--quiet"});
+  EXPECT_EQ(r.rc, 1) << r.describe();
+  EXPECT_NE(r.err.find("afile/out"), std::string::npos) << r.err;
+  EXPECT_EQ(slurp(dir_ / "afile"), "x");
+}
+
+TEST(SceneFile, DefaultsAndResolvedPaths) {
+  const json j = json::parse(R"({"structures": [{"name": "a", "label": "s/l.nii.gz", "value": 1,
+                                                  "material": {"exemplar": "x.png"}}]})");
+  const anatex::Scene s = anatex::parseScene(j, "/some/dir/scene.json");
+  ASSERT_EQ(s.structures.size(), 1u);
+  EXPECT_EQ(s.structures[0].label, fs::path("/some/dir/s/l.nii.gz"));
+  EXPECT_EQ(s.structures[0].material.exemplar.path, fs::path("/some/dir/x.png"));
+  EXPECT_EQ(s.structures[0].material.orient, "full");
+  EXPECT_FALSE(s.structures[0].material.regions.has_value());
+  EXPECT_EQ(s.render.cuts, (std::vector<std::string>{"along", "through"}));
+  EXPECT_TRUE(s.render.cutaway);
+  EXPECT_EQ(s.render.width, 512);
+  EXPECT_EQ(s.exemplarSize, 64);
+  EXPECT_TRUE(s.ct.empty());
+}
+
+// ------------------------------------------------------------------ TotalSegmentator
+
+TEST_F(RunScene, TotalSegmentatorExample) {
+  if (testutil::sharedData("totalsegmentator/example_seg.nii.gz").empty() ||
+      testutil::sharedData("totalsegmentator/example_ct_sm.nii.gz").empty() ||
+      testutil::sharedData("exemplars/gravel.png").empty() || testutil::sharedData("exemplars/ihc.png").empty())
+    GTEST_SKIP() << "../shared/data (totalsegmentator, exemplars) is absent: the example is not run";
+  const fs::path scene = fs::path(ANATEX_SOURCE_DIR) / "examples" / "totalsegmentator.json";
+  const auto t0 = std::chrono::steady_clock::now();
+  const RunResult r = anatex({"run", scene.string(), "--out", "ts", "--quiet"});
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  std::printf("[ info ] TotalSegmentator example: %.1f s\n", secs);
+  const fs::path out = dir_ / "ts";
+  const json rep = anatex::readJson(out / "report.json");
+  EXPECT_EQ(rep["command"], "run");
+  EXPECT_TRUE(fs::exists(out / "cutaway.png"));
+  EXPECT_TRUE(fs::exists(out / "ct.nii.gz"));
+  for (const char* name : {"autochthon_left", "autochthon_right", "vertebra_L1", "liver"}) {
+    SCOPED_TRACE(name);
+    for (const char* f : {"cut-along.png", "cut-through.png", "texture.nii.gz", "texture.nrrd", "texture_rgba.nii.gz",
+                          "texture_rgba.nrrd", "texture_rgba.mha", "label.nii.gz"})
+      EXPECT_TRUE(fs::exists(out / name / f)) << f;
+    EXPECT_GE(checkExports(out / name), 0.99);
+    ASSERT_TRUE(rep["figures"].contains(name));
+    EXPECT_GE(rep["figures"][name]["texture_coverage"].get<double>(), 0.99);
+    EXPECT_GT(rep["figures"][name]["mask_voxels"].get<int>(), 100);
+  }
+  // L1 has the three layers of its regions (tau 0.5, 0.7).
+  EXPECT_EQ(rep["figures"]["vertebra_L1"]["voxels_per_region"].size(), 3u);
+}
+
+}  // namespace
