@@ -164,7 +164,8 @@ void run(SynthCli& a) {
   if (a.solver == "discrete") o.solver = synth::Solver::Discrete;
   else if (a.solver == "average") o.solver = synth::Solver::Average;
   else if (a.solver == "best") o.solver = synth::Solver::Best;
-  else fail("--solver must be best, discrete or average (got '{}')", a.solver);
+  else if (a.solver == "vote") o.solver = synth::Solver::Vote;
+  else fail("--solver must be best, vote, discrete or average (got '{}')", a.solver);
   o.axes = {false, false, false};
   for (char c : a.axes) {
     if (c < 'x' || c > 'z') fail("--axes takes letters x, y, z (got '{}')", a.axes);
@@ -223,6 +224,7 @@ void run(SynthCli& a) {
   P["solver"] = a.solver;
   P["mode_steps"] = o.modeSteps;
   P["mode_bandwidth"] = o.modeBandwidth;
+  P["patch_falloff"] = o.patchFalloff;
   P["colour_histogram"] = o.colourHistogramWeight;
   P["index_histogram"] = o.indexHistogramWeight;
   P["histogram_transfer"] = o.histogramTransfer;
@@ -301,7 +303,10 @@ void registerSynth(CLI::App& app) {
   sub->add_option("--ann-eps", a->o.annEps, "ANN relative error bound")->capture_default_str();
   sub->add_option("--coherence-k", a->o.coherenceK, "k-coherence set size")->capture_default_str();
   sub->add_option("--random-candidates", a->o.randomCandidates, "Random candidates per query")->capture_default_str();
-  sub->add_option("--solver", a->solver, "best, discrete or average")->capture_default_str();
+  sub->add_option("--solver", a->solver, "best, vote, discrete or average")->capture_default_str();
+  sub->add_option("--patch-falloff", a->o.patchFalloff,
+                  "Gaussian falloff sigma (in taps) of proposal weights from the patch centre; 0 = flat")
+      ->capture_default_str();
   sub->add_option("--mode-steps", a->o.modeSteps, "Mean-shift steps of the discrete solver")->capture_default_str();
   sub->add_option("--mode-bandwidth", a->o.modeBandwidth, "Mean-shift bandwidth (x spread)")->capture_default_str();
   sub->add_option("--colour-histogram", a->o.colourHistogramWeight, "Colour histogram re-weighting lambda")

@@ -42,6 +42,7 @@ void SynthOptions::validate() const {
   if (histogramBins < 2 || histogramBins > 256) fail("histogram bins must be in 2..256 (got {})", histogramBins);
   if (!(featureWeight >= 0)) fail("--feature-weight must be >= 0 (got {})", featureWeight);
   if (modeSteps < 0 || modeSteps > 20) fail("--mode-steps must be in 0..20 (got {})", modeSteps);
+  if (!(patchFalloff >= 0)) fail("--patch-falloff must be >= 0 (got {})", patchFalloff);
   if (!(modeBandwidth > 0)) fail("--mode-bandwidth must be > 0 (got {})", modeBandwidth);
   if (step < 1 || step > taps) fail("--step must be in 1..--taps (got {})", step);
   if (!periodic && ((taps / 2) % step != 0 || ((size >> (levels - 1)) - taps / 2) % step != 0))
@@ -626,12 +627,20 @@ class Engine {
       });
     }
     const bool framed = g_.frames != nullptr;
+    // Per-tap falloff factor (--patch-falloff), separable: fall[t] * fall[b].
+    float fall[32];
+    for (int t = 0; t < N; ++t) {
+      const double d = t - h + 0.5, sg = o_.patchFalloff * N;
+      fall[t] = o_.patchFalloff > 0 ? static_cast<float>(std::exp(-d * d / (2 * sg * sg))) : 1.f;
+    }
     parallelForDynamic(static_cast<std::int64_t>(n) * n, 16, [&](std::int64_t row) {
       const int y = static_cast<int>(row % n), z = static_cast<int>(row / n);
       constexpr int kMax = 4096;
       thread_local std::vector<float> vals, wts;
+      thread_local std::vector<std::int64_t> ids;
       vals.resize(static_cast<std::size_t>(kMax) * C);
       wts.resize(kMax);
+      ids.resize(kMax);
       std::vector<double> mean(C);
       for (int x = 0; x < n; ++x) {
         const Index3 v{x, y, z};
@@ -643,9 +652,11 @@ class Engine {
           continue;
         }
         int m = 0;
-        auto push = [&](const float* px, float wt) {
+        // id: (distinct exemplar, pixel) of the proposal, for Solver::Vote.
+        auto push = [&](const float* px, float wt, std::int64_t id) {
           if (m >= kMax) return;
           for (int ch = 0; ch < C; ++ch) vals[static_cast<std::size_t>(m) * C + ch] = px[ch];
+          ids[m] = id;
           wts[m++] = wt;
         };
         for (int a = 0; a < 3; ++a) {
@@ -678,16 +689,67 @@ class Engine {
                 if (id < 0) continue;
                 int ex0 = E.anchorX(id) + t - h, ey0 = E.anchorY(id) + b - h;
                 std::size_t px = static_cast<std::size_t>(ey0) * E.image.width + ex0;
-                float wt = wA[s] * (fac ? (*fac)[px] : 1.f);
-                push(&E.image.v[px * C], wt);
+                float wt = wA[s] * (fac ? (*fac)[px] : 1.f) * fall[t] * fall[b];
+                push(&E.image.v[px * C], wt, (static_cast<std::int64_t>(exOf_[a]) << 40) | static_cast<std::int64_t>(px));
               }
             }
           } else {
-            optimiseFramed(a, v, E, fac, w[a], push);
+            optimiseFramed(a, v, E, fac, w[a], push, exOf_[a]);
           }
         }
         if (m == 0) {
           for (int ch = 0; ch < C; ++ch) dst[ch] = old[ch];
+          continue;
+        }
+        if (o_.solver == Solver::Vote) {  // largest summed weight per exemplar pixel (first on ties)
+          // Open-addressing table (linear probing), O(m) per voxel; slot order does not
+          // affect the result: the winner is compared by (summed weight, first index).
+          constexpr int kH = 128;
+          std::int64_t hk[kH];
+          float hw[kH];
+          int hf[kH], used[kH], nUsed = 0;
+          int bestI = 0;
+          if (m <= kH / 2) {
+            std::fill(hk, hk + kH, std::int64_t{-1});  // ids are >= 0
+            for (int i = 0; i < m; ++i) {
+              int hsl = static_cast<int>((static_cast<std::uint64_t>(ids[i]) * 0x9E3779B97F4A7C15ULL) >> 57);
+              while (true) {
+                if (hk[hsl] < 0) {
+                  used[nUsed++] = hsl;
+                  hk[hsl] = ids[i];
+                  hw[hsl] = 0;
+                  hf[hsl] = i;
+                  break;
+                }
+                if (hk[hsl] == ids[i]) break;
+                hsl = (hsl + 1) & (kH - 1);
+              }
+              hw[hsl] += wts[i];
+            }
+            float bestW = -1;
+            for (int u = 0; u < nUsed; ++u) {
+              const int hsl = used[u];
+              if (hw[hsl] > bestW || (hw[hsl] == bestW && hf[hsl] < bestI)) {
+                bestW = hw[hsl];
+                bestI = hf[hsl];
+              }
+            }
+          } else {  // many proposals (framed path): quadratic
+            double bestW = -1;
+            for (int i = 0; i < m; ++i) {
+              bool seen = false;
+              for (int j = 0; j < i && !seen; ++j) seen = ids[j] == ids[i];
+              if (seen) continue;
+              double sw = wts[i];
+              for (int j = i + 1; j < m; ++j)
+                if (ids[j] == ids[i]) sw += wts[j];
+              if (sw > bestW) {
+                bestW = sw;
+                bestI = i;
+              }
+            }
+          }
+          for (int ch = 0; ch < C; ++ch) dst[ch] = vals[static_cast<std::size_t>(bestI) * C + ch];
           continue;
         }
         if (o_.solver == Solver::Best) {  // copy the best re-weighted proposal (first on ties)
@@ -760,7 +822,7 @@ class Engine {
   // in-plane position (bilinear), weighted by (1 - distance to the slice plane).
   template <class Push>
   void optimiseFramed(int a, const Index3& v, const ExemplarLevel& E, const std::vector<float>* fac,
-                      const std::vector<float>& w, Push& push) const {
+                      const std::vector<float>& w, Push& push, int exId) const {
     const int n = S_.n, C = S_.C, N = o_.taps, h = half(), p = kPlane[a][0], q = kPlane[a][1];
     const int rad = static_cast<int>(std::ceil(h * 1.4143)) + 1;
     std::vector<float> px(C);
@@ -797,7 +859,11 @@ class Engine {
                                         ay * ((1 - ax) * E.image.at(x0, y1, ch) + ax * E.image.at(x1, y1, ch)));
           std::size_t pix = static_cast<std::size_t>(std::lround(ey)) * E.image.width + std::lround(ex);
           float wt = w[s] * static_cast<float>(1.0 - std::abs(ln)) * (fac ? (*fac)[pix] : 1.f);
-          push(px.data(), wt);
+          if (o_.patchFalloff > 0) {
+            const double sg = o_.patchFalloff * N, dp = fx - h + 0.5, dq = fy - h + 0.5;
+            wt *= static_cast<float>(std::exp(-(dp * dp + dq * dq) / (2 * sg * sg)));
+          }
+          push(px.data(), wt, (static_cast<std::int64_t>(exId) << 40) | static_cast<std::int64_t>(pix));
         }
   }
 

@@ -213,6 +213,51 @@ TEST(SynthEngine, SameBytesAtOneAndTwoThreads) {
   EXPECT_FALSE(a.rgb.data == c.rgb.data);
 }
 
+// The seam options (Solver::Vote, patchFalloff): deterministic across thread counts,
+// histogram kept, and the falloff actually changes the solid.
+TEST(SynthEngine, VoteSolverAndPatchFalloffAreDeterministicAndMatchTheHistogram) {
+  Exemplar ex;
+  ex.image = blobExemplar(48, 48, 3);
+  SynthOptions o = smallOptions(32, true);
+  o.solver = Solver::Vote;
+  o.patchFalloff = 0.15;
+  setThreadCount(1);
+  SynthResult a = synthesize(ex, o);
+  setThreadCount(2);
+  SynthResult b = synthesize(ex, o);
+  setThreadCount(0);
+  ASSERT_EQ(a.rgb.size(), b.rgb.size());
+  EXPECT_TRUE(a.rgb.data == b.rgb.data);
+  for (int c = 0; c < 3; ++c) {
+    auto s = channelStats(a, c, true);
+    auto e = imageStats(ex.image, c);
+    EXPECT_NEAR(s[0], e[0], 0.01 * e[0]) << "channel " << c;
+    EXPECT_NEAR(s[1], e[1], 0.02 * e[1]) << "channel " << c;
+  }
+  SynthOptions flat = o;
+  flat.patchFalloff = 0;
+  EXPECT_FALSE(synthesize(ex, flat).rgb.data == a.rgb.data);
+  // The falloff with the default solver: the energy falls within each level, except at
+  // the first iteration after upsampling (the rise documented in synthesis.md, Known
+  // limits, which the falloff makes visible on this exemplar), and ends below the flat
+  // weighting's (same gray exemplar as EnergyFallsWithinEachLevel).
+  o.solver = Solver::Best;
+  o.iterations = {4, 3};
+  Exemplar gray;
+  gray.image = blobExemplar(48, 48, 1);
+  SynthResult r = synthesize(gray, o);
+  for (const auto& it : r.iterations) std::printf("level %d it %d energy %.3f\n", it.level, it.iteration, it.energy);
+  for (std::size_t i = 1; i < r.iterations.size(); ++i)
+    if (r.iterations[i].level == r.iterations[i - 1].level && r.iterations[i].iteration > (r.iterations[i].level > 0 ? 1 : 0))
+      EXPECT_LE(r.iterations[i].energy, r.iterations[i - 1].energy * 1.02) << "iteration record " << i;
+  flat.solver = Solver::Best;
+  flat.iterations = o.iterations;
+  EXPECT_LT(r.iterations.back().energy, synthesize(gray, flat).iterations.back().energy);
+  SynthOptions bad;
+  bad.patchFalloff = -1;
+  EXPECT_THROW(bad.validate(), Error);
+}
+
 TEST(SynthEngine, EnergyFallsWithinEachLevel) {
   Exemplar ex;
   ex.image = blobExemplar(48, 48, 1);

@@ -68,7 +68,11 @@ enum class SearchMode { KCoherence, Ann };
 // the proposal nearest to it. Best: the proposal with the largest re-weighted IRLS weight
 // (the best-matching, least over-used neighbourhood) is copied, a discrete solver in the
 // manner of Chen & Wang 2010 / Han et al. 2006 that neither blurs nor loses contrast.
-enum class Solver { Average, Discrete, Best };
+// Vote: proposals of the same exemplar pixel add their weights (coherent neighbourhoods
+// reinforce each other) and the pixel with the largest summed weight is copied: the index
+// voting in the manner of Chen & Wang 2010 (a discrete solver: a voxel takes the exemplar
+// index most supported by the overlapping neighbourhoods), with Kopf's IRLS weights.
+enum class Solver { Average, Discrete, Best, Vote };
 
 // One exemplar for one slice orientation.
 struct Exemplar {
@@ -118,6 +122,13 @@ struct SynthOptions {
   Solver solver = Solver::Best;      // --solver best|discrete|average
   int modeSteps = 3;             // --mode-steps: mean-shift steps of the discrete solver
   double modeBandwidth = 0.5;    // --mode-bandwidth: kernel sigma / spread of the proposals
+  // --patch-falloff: sigma (in taps) of a Gaussian falloff of each proposal's weight with
+  // its distance from its neighbourhood's centre, exp(-d^2 / 2 (sigma taps)^2); 0 = flat
+  // (Kopf). Border taps count less, so a copied neighbourhood wins near its centre only and
+  // the seams between copied regions follow the match quality instead of the 8 x 8 window
+  // borders (a Gaussian weighting of overlapping neighbourhoods in the manner of Kwatra et
+  // al. 2005, "Texture optimization for example-based synthesis").
+  double patchFalloff = 0.0;
   double colourHistogramWeight = 1.0;  // --colour-histogram: lambda_c (0: off)
   double indexHistogramWeight = 4.0;   // --index-histogram: lambda_i (0: off)
   int histogramBins = 16;              // colour histogram bins per channel
