@@ -8,9 +8,32 @@
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
+
+#include "anatex/core/error.h"
+
 #include <unistd.h>
 
 namespace testutil {
+
+// Expects f() to throw anatex::Error with a one-line message that contains `needle`;
+// returns the message.
+template <class F>
+std::string expectError(F&& f, const std::string& needle) {
+  try {
+    f();
+  } catch (const anatex::Error& e) {
+    std::string msg = e.what();
+    EXPECT_NE(msg.find(needle), std::string::npos) << "message does not name " << needle << ": " << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << "message is not one line: " << msg;
+    return msg;
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "threw a non-anatex exception: " << e.what();
+    return {};
+  }
+  ADD_FAILURE() << "no exception (expected one naming " << needle << ")";
+  return {};
+}
 
 inline double quantile(std::vector<double> v, double q) {
   if (v.empty()) return 0;

@@ -24,22 +24,7 @@ using namespace anatex;
 
 namespace {
 
-template <class F>
-std::string expectError(F&& f, const std::string& needle) {
-  try {
-    f();
-  } catch (const Error& e) {
-    std::string msg = e.what();
-    EXPECT_NE(msg.find(needle), std::string::npos) << "message does not name " << needle << ": " << msg;
-    EXPECT_EQ(msg.find('\n'), std::string::npos) << "message is not one line: " << msg;
-    return msg;
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "threw a non-anatex exception: " << e.what();
-    return {};
-  }
-  ADD_FAILURE() << "no exception (expected one naming " << needle << ")";
-  return {};
-}
+using testutil::expectError;
 
 void writeText(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 std::string readText(const fs::path& p) {

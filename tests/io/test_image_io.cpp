@@ -85,23 +85,7 @@ void expectSameGeometry(const Grid& a, const Grid& b, const std::string& what) {
   }
 }
 
-// Expects f() to throw anatex::Error with a one-line message that contains `needle`.
-template <class F>
-std::string expectError(F&& f, const std::string& needle) {
-  try {
-    f();
-  } catch (const Error& e) {
-    std::string msg = e.what();
-    EXPECT_NE(msg.find(needle), std::string::npos) << "message does not name " << needle << ": " << msg;
-    EXPECT_EQ(msg.find('\n'), std::string::npos) << "message is not one line: " << msg;
-    return msg;
-  } catch (const std::exception& e) {
-    ADD_FAILURE() << "threw a non-anatex exception: " << e.what();
-    return {};
-  }
-  ADD_FAILURE() << "no exception (expected one naming " << needle << ")";
-  return {};
-}
+using testutil::expectError;
 
 void writeBytes(const fs::path& p, const std::string& bytes) {
   std::ofstream f(p, std::ios::binary);
