@@ -1,11 +1,14 @@
 // Benchmark and comparison of the orientation modes of guided synthesis (issue 4).
-// Usage: bench_guided [out.json] [spacing_mm=1] [preview_dir] [scm|neck]
+// Usage: bench_guided [out.json] [spacing_mm=1] [preview_dir] [scm|neck] [seeds=3]
+//        [modes=none,project2d,du,full]
 // ("neck": the left scm of the demo's neck scene, tilted against the grid axes)
 // The scm phantom's coordinates at `spacing`, a generated stripe exemplar along (fibres
 // along image x) and a blob exemplar across; for --orient none, du and full: seconds,
 // peak MB and the median orientation error (synth/guided_metrics.h). With preview_dir,
 // writes slices of each texture there as PNG.
+#include <algorithm>
 #include <cstdio>
+#include <vector>
 #include <cstdlib>
 #include <string>
 
@@ -25,11 +28,29 @@
 
 using namespace anatex;
 
+namespace {
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+}  // namespace
+
 int main(int argc, char** argv) {
   std::string outPath = argc > 1 ? argv[1] : "bench_guided.json";
   double spacing = argc > 2 ? std::atof(argv[2]) : 1.0;
   std::string previews = argc > 3 ? argv[3] : "";
   std::string which = argc > 4 ? argv[4] : "scm";
+  const int seeds = argc > 5 ? std::atoi(argv[5]) : 3;
+  std::vector<std::string> modes;
+  {
+    std::string list = argc > 6 ? argv[6] : "none,project2d,du,full";
+    for (std::size_t a = 0; a <= list.size();) {
+      std::size_t b = list.find(',', a);
+      if (b == std::string::npos) b = list.size();
+      modes.push_back(list.substr(a, b - a));
+      a = b + 1;
+    }
+  }
   setThreadCount(0);
   MRep model;
   if (which == "neck") {
@@ -67,29 +88,52 @@ int main(int argc, char** argv) {
     j["ideal_texture_orientation_median_deg"] = of.medianDegrees;
     std::fprintf(stderr, "ideal texture: orientation error median %.1f deg\n", of.medianDegrees);
   }
-  for (auto orient : {synth::Orient::None, synth::Orient::Du, synth::Orient::Full}) {
+  // The orientation figure of one run varies with the seed by several degrees on thin
+  // structures, so each mode runs `seeds` seeds and the medians over seeds are reported.
+  for (const std::string& name : modes) {
     synth::GuidedOptions go;
-    go.orient = orient;
+    go.orient = synth::parseOrient(name);
     go.synth.exemplarSize = 64;
-    Stopwatch sw;
-    synth::GuidedResult r = synth::synthesizeGuided(mc.field, mc.frames, nullptr, mat, go);
-    double t = sw.seconds();
-    synth::OrientationFigures of = synth::orientationError(r.texture, mc.field.mask, mc.frames.du, mc.frames.dv);
-    const std::string name = synth::toString(orient);
-    j["modes"][name] = {{"seconds", t},
-                        {"cube", r.cube},
-                        {"orientation_median_deg", of.medianDegrees},
-                        {"orientation_p25_deg", of.p25Degrees},
-                        {"orientation_p75_deg", of.p75Degrees},
-                        {"peak_memory_mb", peakMemoryMB()}};
-    std::fprintf(stderr, "%s: %.1f s, orientation error median %.1f deg\n", name.c_str(), t, of.medianDegrees);
-    if (!previews.empty()) {
-      std::vector<Image2D> cells;
-      const Grid& g = r.texture.grid;
-      for (int axis : {0, 1, 2}) cells.push_back(magnify(sliceImage(r.texture, axis, g.size[axis] / 2), 3));
-      writePng(previews + "/guided-" + name + ".png", montage(cells, 3));
+    std::vector<double> secs, meds;
+    nlohmann::json perSeed = nlohmann::json::array();
+    for (int seed = 1; seed <= seeds; ++seed) {
+      go.synth.seed = static_cast<std::uint64_t>(seed);
+      Stopwatch sw;
+      synth::GuidedResult r = synth::synthesizeGuided(mc.field, mc.frames, nullptr, mat, go);
+      double t = sw.seconds();
+      synth::OrientationFigures of = synth::orientationError(r.texture, mc.field.mask, mc.frames.du, mc.frames.dv);
+      double search = 0, optimise = 0;
+      for (const auto& it : r.engine.iterations) {
+        search += it.searchSeconds;
+        optimise += it.optimiseSeconds;
+      }
+      secs.push_back(t);
+      meds.push_back(of.medianDegrees);
+      perSeed.push_back({{"seed", seed},
+                         {"seconds", t},
+                         {"search_seconds", search},
+                         {"optimise_seconds", optimise},
+                         {"box", r.box},
+                         {"orientation_median_deg", of.medianDegrees},
+                         {"orientation_p25_deg", of.p25Degrees},
+                         {"orientation_p75_deg", of.p75Degrees}});
+      std::fprintf(stderr, "%s seed %d: %.1f s, orientation error median %.1f deg\n", name.c_str(), seed, t,
+                   of.medianDegrees);
+      if (!previews.empty() && seed == 1) {
+        std::vector<Image2D> cells;
+        const Grid& g = r.texture.grid;
+        for (int axis : {0, 1, 2}) cells.push_back(magnify(sliceImage(r.texture, axis, g.size[axis] / 2), 3));
+        writePng(previews + "/guided-" + name + ".png", montage(cells, 3));
+      }
     }
+    j["modes"][name] = {{"seconds_median", median(secs)},
+                        {"orientation_median_deg", median(meds)},
+                        {"seeds", perSeed},
+                        {"peak_memory_mb", peakMemoryMB()}};
   }
+  if (j["modes"].contains("full") && j["modes"].contains("none"))
+    j["cost_full_over_none"] =
+        j["modes"]["full"]["seconds_median"].get<double>() / j["modes"]["none"]["seconds_median"].get<double>();
   j["peak_memory_mb"] = peakMemoryMB();
   writeJson(outPath, j);
   std::printf("%s\n", j.dump(2).c_str());

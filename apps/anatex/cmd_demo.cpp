@@ -5,7 +5,11 @@
 // structure it computes the model coordinates, frames, regions and streamlines on the
 // structure's own grid, and synthesises a guided solid texture in place. The exemplars
 // are generated, so no data files are needed: muscle fibres along the scm, with round
-// fibre bundles across it; cancellous bone in the mandible; gland cells in the thyroid.
+// fibre bundles across it; gland cells in the thyroid; and in the mandible one exemplar
+// per material region (synth/material.h, a region atlas switched by the transition field,
+// paper section 5.3), coloured like a textbook: reddish marrow (large cells, tau < 0.5),
+// inner bone (finer, paler cells, 0.5..0.7) and ivory cortical bone (dense lamellae along
+// the bone, tau >= 0.7).
 // It then renders a cut along and a cut through every structure over the CT, and a 3-D
 // cutaway of the whole scene with the CT as context.
 //
@@ -29,6 +33,7 @@
 #include "anatex/synth/exemplars.h"
 #include "anatex/synth/guided.h"
 #include "anatex/synth/guided_metrics.h"
+#include "anatex/synth/material.h"
 #include "common.h"
 
 namespace anatex::cli {
@@ -68,17 +73,31 @@ void runDemo(const DemoArgs& a) {
     synth::GuidedOptions go;
     go.synth.seed = a.common.seed + s;
     go.synth.exemplarSize = 64;
+    std::optional<synth::RegionAtlas> atlas;
+    Volume<float> transition;
     if (D->shape == "scm") {
       mat.along = synth::stripeExemplar(64, 8, {196, 84, 74}, a.common.seed);
       mat.across = synth::blobExemplar(64, 9, {205, 95, 85}, a.common.seed + 1);
     } else if (D->shape == "mandible") {
-      mat.along = synth::blobExemplar(64, 9, {236, 222, 196}, a.common.seed + 2);
+      const std::vector<Image2D> bone = {
+          synth::blobExemplar(64, 9, {186, 72, 60}, a.common.seed + 2),       // marrow
+          synth::blobExemplar(64, 5, {222, 176, 142}, a.common.seed + 4),     // inner bone
+          synth::stripeExemplar(64, 4, {238, 226, 198}, a.common.seed + 5)};  // cortical lamellae
+      synth::RegionAtlasOptions ao;
+      ao.exemplarSize = go.synth.exemplarSize;
+      atlas = synth::regionAtlas(bone, {}, ao);
+      if (atlas->regions != static_cast<int>(D->coords.regions.voxelsPerRegion.size()))
+        fail("demo: the mandible has {} regions, expected 3", D->coords.regions.voxelsPerRegion.size());
+      atlas->configure(go);
+      mat = atlas->material;
+      transition = atlas->transitionField(D->coords.regions.transition, D->coords.field.mask, a.common.seed + s);
     } else {
       mat.along = synth::blobExemplar(64, 10, {200, 120, 130}, a.common.seed + 3);
       go.orient = synth::Orient::None;
     }
     synth::GuidedResult tex = report.stage(D->name + ": texture", [&] {
-      return synth::synthesizeGuided(D->coords.field, D->coords.frames, nullptr, mat, go, progress);
+      return synth::synthesizeGuided(D->coords.field, D->coords.frames, atlas ? &transition : nullptr, mat, go,
+                                     progress);
     });
     D->texture = std::move(tex.texture);
     auto& fig = report.figures()[D->name];
@@ -86,6 +105,13 @@ void runDemo(const DemoArgs& a) {
     if (D->shape == "scm") {
       auto of = synth::orientationError(D->texture, D->coords.field.mask, D->coords.frames.du, D->coords.frames.dv);
       fig["fibre_orientation_error_median_deg"] = of.medianDegrees;
+    }
+    if (atlas) {
+      const auto expected = atlas->expectedColours();
+      fig["region_fidelity"] = synth::regionFidelity(D->texture, D->coords.regions.regions, expected);
+      fig["region_fidelity_outside_bands"] = synth::regionFidelity(
+          D->texture, synth::regionsOutsideBands(D->coords.regions.regions, D->coords.regions.transition, atlas->regions),
+          expected);
     }
     report.stage(D->name + ": write", [&] {
       const std::string d = D->name + "/";

@@ -20,6 +20,8 @@
 //   DIR/<name>/label.nii.gz, x2u.nii.gz, regions.nii.gz on the same grid
 //   DIR/<name>/boundary.obj                           m-rep structures: the implied boundary
 //   DIR/<name>/cut-along.png, cut-through.png, exemplar.png, coords-preview.png
+//                                                     (exemplar.png: the region atlas when the
+//                                                     material has one exemplar per region)
 // Caching: DIR/<name>/cache.json records a key for the structure: FNV-1a checksums of
 // its input files (label map or m-rep, exemplars), its scene entry, the seed, the
 // synthesis and grid settings and the anatex version. When a later run into the same
@@ -45,6 +47,8 @@
 #include "anatex/render/slices.h"
 #include "anatex/synth/exemplars.h"
 #include "anatex/synth/guided.h"
+#include "anatex/synth/guided_metrics.h"
+#include "anatex/synth/material.h"
 #include "common.h"
 
 namespace anatex::cli {
@@ -91,6 +95,11 @@ std::string cacheKey(const Scene& scene, std::size_t s, std::uint64_t seed, doub
   if (S.material.exemplar.generated.empty()) k["exemplar"] = fileChecksum(S.material.exemplar.path);
   if (S.material.exemplarAcross && S.material.exemplarAcross->generated.empty())
     k["exemplar_across"] = fileChecksum(S.material.exemplarAcross->path);
+  for (const auto& r : S.material.regionExemplars) {  // per-region exemplar files
+    if (r.exemplar.generated.empty()) k["region_exemplars"].push_back(fileChecksum(r.exemplar.path));
+    if (r.exemplarAcross && r.exemplarAcross->generated.empty())
+      k["region_exemplars"].push_back(fileChecksum(r.exemplarAcross->path));
+  }
   k["seed"] = seed + s;
   k["synth"] = {scene.exemplarSize, scene.levels};
   k["grid"] = {scene.marginMm, S.isLabel() ? 0.0 : spacing};
@@ -100,13 +109,7 @@ std::string cacheKey(const Scene& scene, std::size_t s, std::uint64_t seed, doub
 
 Image2D makeExemplar(const SceneExemplar& e, const SceneMaterial& m, int size, std::uint64_t seed,
                      const std::string& field) {
-  if (e.generated == "stripes") return synth::stripeExemplar(size, m.period, m.colour, seed);
-  if (e.generated == "blobs") return synth::blobExemplar(size, m.period, m.colour, seed);
-  try {
-    return readImage2D(e.path, 3);
-  } catch (const Error& err) {
-    fail("{}: {}", field, err.what());
-  }
+  return synth::makeExemplar(e, ExemplarLook{m.colour, m.period}, size, seed, field);
 }
 
 // The scene's JSON with every path made absolute (so DIR/scene.json runs from anywhere).
@@ -124,6 +127,15 @@ nlohmann::json absoluteScene(const Scene& s) {
       if (st.contains(k)) abs(st[k]);
     for (const char* k : {"exemplar", "exemplar_across"})
       if (st["material"].contains(k)) abs(st["material"][k]);
+    if (st["material"].contains("regions"))  // per-region exemplars: strings or {"exemplar": ...}
+      for (const char* list : {"exemplars", "exemplars_across"})
+        if (st["material"]["regions"].contains(list))
+          for (auto& e : st["material"]["regions"][list]) {
+            if (e.is_string()) abs(e);
+            else
+              for (const char* k : {"exemplar", "exemplar_across"})
+                if (e.contains(k)) abs(e[k]);
+          }
   }
   return j;
 }
@@ -215,14 +227,36 @@ void runScene(const RunArgs& a) {
     }
     go.orient = synth::parseOrient(S.material.orient);
     go.colourTransfer = S.material.colourTransfer;
-    mat.along = makeExemplar(S.material.exemplar, S.material, scene.exemplarSize, seed + 100 + s,
-                             field + ".material.exemplar");
-    if (S.material.exemplarAcross)
-      mat.across = makeExemplar(*S.material.exemplarAcross, S.material, scene.exemplarSize, seed + 200 + s,
-                                field + ".material.exemplar_across");
+    // One exemplar per region (material.regions.exemplars): a region atlas whose tiles
+    // eq. 2 switches by the transition field (synth/material.h).
+    std::optional<synth::RegionAtlas> atlas;
+    Volume<float> transition;
+    if (!S.material.regionExemplars.empty()) {
+      const synth::RegionImages im =
+          synth::makeRegionImages(S.material.regionExemplars, scene.exemplarSize, seed + 100 + 10 * s, scene.file.string());
+      synth::RegionAtlasOptions ao;
+      ao.taps = go.synth.taps;
+      ao.levels = go.synth.levels;
+      ao.exemplarSize = scene.exemplarSize;
+      ao.colourTransfer = go.colourTransfer;
+      atlas = report.stage(S.name + ": region atlas", [&] { return synth::regionAtlas(im.along, im.across, ao); });
+      if (atlas->regions != static_cast<int>(R->coords.regions.voxelsPerRegion.size()))
+        fail("{}.material.regions.exemplars: {} exemplars but the coordinates have {} regions", field, atlas->regions,
+             R->coords.regions.voxelsPerRegion.size());
+      atlas->configure(go);
+      mat = atlas->material;
+      transition = atlas->transitionField(R->coords.regions.transition, R->coords.field.mask, seed + s);
+    } else {
+      mat.along = makeExemplar(S.material.exemplar, S.material, scene.exemplarSize, seed + 100 + s,
+                               field + ".material.exemplar");
+      if (S.material.exemplarAcross)
+        mat.across = makeExemplar(*S.material.exemplarAcross, S.material, scene.exemplarSize, seed + 200 + s,
+                                  field + ".material.exemplar_across");
+    }
     info(a.common, fmt::format("{}: texture", S.name));
     synth::GuidedResult tex = report.stage(S.name + ": texture", [&] {
-      return synth::synthesizeGuided(R->coords.field, R->coords.frames, nullptr, mat, go, progress);
+      return synth::synthesizeGuided(R->coords.field, R->coords.frames, atlas ? &transition : nullptr, mat, go,
+                                     progress);
     });
     R->texture = std::move(tex.texture);
     R->axes = principalAxes(R->coords.field.mask);
@@ -243,7 +277,7 @@ void runScene(const RunArgs& a) {
                    {"spacing_mm", {mask.grid.spacing[0], mask.grid.spacing[1], mask.grid.spacing[2]}}};
     fig["mask_voxels"] = inside;
     fig["texture_coverage"] = inside ? double(coloured) / inside : 0.0;
-    fig["synth_cube"] = tex.cube;
+    fig["synth_box"] = tex.box;
     fig["centre_mm"] = {R->axes.centre[0], R->axes.centre[1], R->axes.centre[2]};
     fig["along_normal"] = {R->axes.axis[2][0], R->axes.axis[2][1], R->axes.axis[2][2]};
     fig["through_normal"] = {R->axes.axis[0][0], R->axes.axis[0][1], R->axes.axis[0][2]};
@@ -253,6 +287,27 @@ void runScene(const RunArgs& a) {
     for (const auto& [name, sec] : R->coords.stageSeconds) sub[name] = sec;
     fig["coordinates_stage_seconds"] = sub;
     if (!R->coords.regions.voxelsPerRegion.empty()) fig["voxels_per_region"] = R->coords.regions.voxelsPerRegion;
+    if (atlas) {  // per region: its exemplars and how faithfully the texture draws from them
+      const auto expected = atlas->expectedColours();
+      const auto fidelity = synth::regionFidelity(R->texture, R->coords.regions.regions, expected);
+      const auto deep = synth::regionFidelity(
+          R->texture, synth::regionsOutsideBands(R->coords.regions.regions, R->coords.regions.transition, atlas->regions),
+          expected);
+      nlohmann::json regs = nlohmann::json::array();
+      for (int r = 0; r < atlas->regions; ++r) {
+        const synth::RegionExemplar& e = S.material.regionExemplars[r];
+        regs.push_back({{"region", r + 1},
+                        {"exemplar", e.exemplar.text},
+                        {"exemplar_across", e.exemplarAcross ? e.exemplarAcross->text : e.exemplar.text},
+                        {"voxels", R->coords.regions.voxelsPerRegion[r]},
+                        {"fidelity", fidelity[r]},
+                        {"fidelity_outside_bands", deep[r]}});
+      }
+      fig["regions"] = regs;
+      fig["region_atlas"] = {{"width", mat.along.width},
+                             {"height", mat.along.height},
+                             {"transition_threshold", mat.transitionThreshold}};
+    }
 
     // --- exports
     report.stage(S.name + ": write", [&] {
@@ -276,7 +331,8 @@ void runScene(const RunArgs& a) {
         writeObj(out.path(d + "boundary.obj"), impliedBoundary(*model, 4, 8));
       }
       writePng(out.path(d + "coords-preview.png"), coordinatePreview(mc.field, mc.regions.regions));
-      writePng(out.path(d + "exemplar.png"), synth::preparedExemplar(mat.along, scene.exemplarSize));
+      // the exemplar as synthesis used it (a region atlas: the tiles side by side)
+      writePng(out.path(d + "exemplar.png"), atlas ? mat.along : synth::preparedExemplar(mat.along, scene.exemplarSize));
       writeJson(out.path(d + "cache.json"), {{"key", key}, {"figures", fig}});
     });
     done.push_back(std::move(R));

@@ -1,8 +1,12 @@
 // anatex synth: solid texture synthesis from 2-D exemplars (Kopf et al. 2007), issue 3.
 // The guided variant (`--coords DIR`, issue 4) will be added here as a second mode of
 // this command: it fills synth::Guidance (frames, mask, transition values) and calls the
-// same synth::synthesize().
+// same synth::synthesize(). With `--material FILE.json` the guided mode takes one
+// exemplar per region of the coordinates (synth/material.h: a region atlas switched by
+// the transition field, paper section 5.3) and reports each region's fidelity.
 #include <cmath>
+#include <filesystem>
+#include <optional>
 #include <string>
 
 #include "anatex/core/error.h"
@@ -13,6 +17,7 @@
 #include "anatex/synth/synth.h"
 #include "anatex/synth/guided.h"
 #include "anatex/synth/guided_metrics.h"
+#include "anatex/synth/material.h"
 #include "anatex/render/slices.h"
 #include "common.h"
 
@@ -32,9 +37,11 @@ struct SynthCli {
   bool noHistogramTransfer = false;
   synth::SynthOptions o;
   // guided mode (issue 4): --coords DIR
-  std::string coords, exemplarAcross, orient = "full";
+  std::string coords, exemplarAcross, orient = "full", init = "random";
+  std::vector<float> modelScale;  // --model-scale SU SV SH (Init::Model)
   bool noColourTransfer = false;
   float transitionThreshold = 0.25f;
+  std::string material;  // --material FILE.json: one exemplar per region (synth/material.h)
 };
 
 Image2D loadExemplar(const std::string& path, const char* flag) {
@@ -77,35 +84,92 @@ Image2D montage(const Image2D& ex, const synth::SynthResult& r) {
   return m;
 }
 
+// --material FILE.json with --coords: one exemplar per region, put side by side in a
+// region atlas whose tiles eq. 2 switches by the coordinates' transition field
+// (synth/material.h).
+struct MaterialAtlas {
+  synth::MaterialFile file;
+  synth::RegionAtlas atlas;
+  Volume<float> transition;  // the field the engine gets (RegionAtlas::transitionField)
+};
+
+// The number of regions of an `anatex coords` folder: its report's thresholds + 1, else
+// the largest label of regions.nii.gz.
+int coordsRegionCount(const std::string& dir, const MaskVolume& regions) {
+  const std::filesystem::path rp = std::filesystem::path(dir) / "report.json";
+  std::error_code ec;
+  if (std::filesystem::exists(rp, ec)) {
+    try {
+      const nlohmann::json j = readJson(rp);
+      for (const auto* t : {&j["figures"]["regions"]["thresholds"], &j["parameters"]["thresholds"]})
+        if (t->is_array()) return static_cast<int>(t->size()) + 1;
+    } catch (const std::exception&) {
+      // fall back to the labels
+    }
+  }
+  int R = 0;
+  for (std::size_t n = 0; n < regions.size(); ++n) R = std::max<int>(R, regions[n]);
+  return R;
+}
+
+MaterialAtlas materialAtlas(const SynthCli& a, const CoordsDir& cd, synth::GuidedOptions& go) {
+  if (!a.exemplar.empty() || !a.exemplarAcross.empty())
+    fail("--material gives the exemplars of the regions: drop --exemplar and --exemplar-across");
+  MaterialAtlas m;
+  try {
+    m.file = synth::loadMaterial(a.material);
+  } catch (const Error& e) {
+    fail("--material: {}", e.what());
+  }
+  const int R = coordsRegionCount(a.coords, cd.regions);
+  if (R < 1) fail("--coords {}: regions.nii.gz has no region (all 0)", a.coords);
+  m.file.checkRegionCount(R, "--coords " + a.coords);
+  // generated exemplars at the size the synthesis prepares exemplars to (as `anatex metrics --material`)
+  const synth::RegionImages im = m.file.images(a.o.exemplarSize > 0 ? a.o.exemplarSize : 128, a.common.seed);
+  synth::RegionAtlasOptions ao;
+  ao.taps = go.synth.taps;
+  ao.levels = go.synth.levels;
+  ao.exemplarSize = go.synth.exemplarSize;
+  ao.colourTransfer = go.colourTransfer;
+  ao.threshold = m.file.transitionThreshold;
+  try {
+    m.atlas = synth::regionAtlas(im.along, im.across, ao);
+  } catch (const Error& e) {
+    fail("--material {}: {}", a.material, e.what());
+  }
+  m.atlas.configure(go);
+  m.transition = m.atlas.transitionField(cd.transition, cd.field.mask, a.common.seed);
+  return m;
+}
+
 // Guided synthesis over a structure (`--coords DIR`, written by `anatex coords`).
 void runGuided(SynthCli& a) {
-  const std::filesystem::path dir = a.coords;
-  auto need = [&](const char* name) {
-    std::filesystem::path p = dir / name;
-    std::error_code ec;
-    if (!std::filesystem::exists(p, ec)) fail("--coords {}: missing {} (run `anatex coords` first)", a.coords, name);
-    return p;
-  };
-  CoordinateField field;
-  Frames frames;
-  field.x2u = readImage<Vec3f>(need("x2u.nii.gz"));
-  field.mask = readImage<std::uint8_t>(need("mask.nii.gz"));
-  field.part = MaskVolume(field.mask.grid, PartLabelMap);
-  frames.du = readImage<Vec3f>(need("du.nii.gz"));
-  frames.dv = readImage<Vec3f>(need("dv.nii.gz"));
-  frames.dtau = readImage<Vec3f>(need("dtau.nii.gz"));
-  for (const auto* v : {&frames.du.grid, &frames.dv.grid, &frames.dtau.grid})
-    if (!sameGrid(*v, field.x2u.grid) || !sameGrid(field.mask.grid, field.x2u.grid))
-      fail("--coords {}: the coordinate volumes are on different grids", a.coords);
-  synth::GuidedMaterial mat;
-  if (a.exemplar.empty()) fail("--exemplar: the guided mode needs an exemplar (the along-object planes)");
-  mat.along = loadExemplar(a.exemplar, "--exemplar");
-  if (!a.exemplarAcross.empty()) mat.across = loadExemplar(a.exemplarAcross, "--exemplar-across");
-  mat.transitionThreshold = a.transitionThreshold;
+  const bool withMaterial = !a.material.empty();
+  CoordsDir cd = loadCoordsDir(a.coords, "--coords", withMaterial, withMaterial);
+  const CoordinateField& field = cd.field;
+  const Frames& frames = cd.frames;
   synth::GuidedOptions go;
   go.synth = a.o;
   go.orient = synth::parseOrient(a.orient);
   go.colourTransfer = !a.noColourTransfer;
+  go.init = synth::parseInit(a.init);
+  if (!a.modelScale.empty()) {
+    if (a.modelScale.size() != 3) fail("--model-scale: needs three numbers (u, v, h), got {}", a.modelScale.size());
+    if (go.init != synth::Init::Model) fail("--model-scale: needs --init model");
+    go.modelScale = std::array<float, 3>{a.modelScale[0], a.modelScale[1], a.modelScale[2]};
+  }
+  synth::GuidedMaterial mat;
+  std::optional<MaterialAtlas> ma;
+  if (withMaterial) {
+    ma = materialAtlas(a, cd, go);  // also sets the engine options the atlas needs
+    mat = ma->atlas.material;
+  } else {
+    if (a.exemplar.empty())
+      fail("--exemplar: the guided mode needs an exemplar (the along-object planes), or --material");
+    mat.along = loadExemplar(a.exemplar, "--exemplar");
+    if (!a.exemplarAcross.empty()) mat.across = loadExemplar(a.exemplarAcross, "--exemplar-across");
+    mat.transitionThreshold = a.transitionThreshold;
+  }
   go.validate();
 
   OutputDir out(a.common.out);
@@ -115,25 +179,62 @@ void runGuided(SynthCli& a) {
                          {"exemplar", a.exemplar},
                          {"exemplar_across", a.exemplarAcross},
                          {"orient", a.orient},
+                         {"init", a.init},
                          {"colour_transfer", go.colourTransfer},
                          {"levels", a.o.levels},
                          {"taps", a.o.taps},
                          {"exemplar_size", a.o.exemplarSize},
                          {"grid", field.x2u.grid.toString()}};
+  if (ma) {
+    auto& P = report.parameters();
+    P["material"] = a.material;
+    P["colour_transfer"] = !a.noColourTransfer;  // per tile (the driver's own is off)
+    P["transition_threshold"] = mat.transitionThreshold;
+    P["patch_falloff"] = go.synth.patchFalloff;
+  }
   synth::GuidedResult r = report.stage("guided synthesis", [&] {
-    return synth::synthesizeGuided(field, frames, nullptr, mat, go, makeProgress(a.common));
+    return synth::synthesizeGuided(field, frames, ma ? &ma->transition : nullptr, mat, go, makeProgress(a.common));
   });
   auto& F = report.figures();
   F["synthesis"] = r.engine.toJson();
-  F["engine_cube"] = r.cube;
+  F["engine_box"] = r.box;
+  if (go.init == synth::Init::Model) F["model_scale"] = r.modelScale;  // --model-scale for another instance
   synth::OrientationFigures of = report.stage("orientation figure", [&] {
     return synth::orientationError(r.texture, field.mask, frames.du, frames.dv);
   });
   F["orientation"] = {{"median_deg", of.medianDegrees}, {"p25_deg", of.p25Degrees}, {"p75_deg", of.p75Degrees},
                       {"voxels", of.voxels}};
+  if (ma) {  // per region: its exemplars and how faithfully the texture draws from them
+    const synth::RegionAtlas& at = ma->atlas;
+    const auto expected = at.expectedColours();
+    const auto fidelity = synth::regionFidelity(r.texture, cd.regions, expected);
+    const auto deep =
+        synth::regionFidelity(r.texture, synth::regionsOutsideBands(cd.regions, cd.transition, at.regions), expected);
+    std::vector<std::size_t> voxels(at.regions, 0);
+    for (std::size_t n = 0; n < cd.regions.size(); ++n)
+      if (cd.regions[n] >= 1 && cd.regions[n] <= at.regions) ++voxels[cd.regions[n] - 1];
+    nlohmann::json regs = nlohmann::json::array();
+    for (int q = 0; q < at.regions; ++q) {
+      const synth::RegionExemplar& e = ma->file.regions[q];
+      regs.push_back({{"region", q + 1},
+                      {"name", e.name},
+                      {"exemplar", e.exemplar.text},
+                      {"exemplar_across", e.exemplarAcross ? e.exemplarAcross->text : e.exemplar.text},
+                      {"voxels", voxels[q]},
+                      {"fidelity", fidelity[q]},
+                      {"fidelity_outside_bands", deep[q]},
+                      {"tile", {{"x", at.tileX[q]}, {"width", at.tileWidth[q]}}}});
+    }
+    F["regions"] = regs;
+    F["region_atlas"] = {{"width", mat.along.width},
+                         {"height", mat.along.height},
+                         {"sentinel_columns_per_border", at.sentinelColumns},
+                         {"transition_threshold", mat.transitionThreshold}};
+  }
   report.stage("write", [&] {
     writeImage(out.path("texture.nii.gz"), r.texture);
     writePng(out.path("slices.png"), texturePreview(r.texture, field.mask));
+    if (ma) writePng(out.path("atlas.png"), mat.along);  // the region atlas the engine used
   });
   report.write(out.path("report.json"));
   out.commit();
@@ -319,7 +420,18 @@ void registerSynth(CLI::App& app) {
   sub->add_option("--coords", a->coords, "Guided mode: a folder written by `anatex coords`; the texture follows "
                                          "the structure (writes texture.nii.gz)");
   sub->add_option("--exemplar-across", a->exemplarAcross, "Guided mode: exemplar of the cross-section planes");
-  sub->add_option("--orient", a->orient, "Guided mode: none, du or full")->capture_default_str();
+  sub->add_option("--material", a->material,
+                  "Guided mode: a material file (JSON) with one exemplar per region of --coords (docs/synthesis.md); "
+                  "replaces --exemplar/--exemplar-across");
+  sub->add_option("--orient", a->orient, "Guided mode: none, project2d, du or full")->capture_default_str();
+  sub->add_option("--init", a->init,
+                  "Guided mode: random, or model (the exemplar mapped by the model coordinates, so that instances "
+                  "of one model correspond)")
+      ->capture_default_str();
+  sub->add_option("--model-scale", a->modelScale,
+                  "Guided mode, --init model: exemplar pixels per unit u, v, h (default: this structure's own; "
+                  "give another instance's report figure model_scale to make them correspond)")
+      ->expected(3);
   sub->add_flag("--no-colour-transfer", a->noColourTransfer, "Guided mode: keep --exemplar-across's own colours");
   sub->callback([a] { run(*a); });
 }

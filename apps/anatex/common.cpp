@@ -3,11 +3,14 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 
+#include "anatex/core/error.h"
 #include "anatex/core/parallel.h"
 #include "anatex/core/system.h"
+#include "anatex/io/image_io.h"
 
 namespace anatex::cli {
 
@@ -54,6 +57,36 @@ Progress makeProgress(const CommonOptions& o) {
 
 void info(const CommonOptions& o, const std::string& line) {
   if (!o.quiet) std::fprintf(stderr, "%s\n", line.c_str());
+}
+
+CoordsDir loadCoordsDir(const std::string& dirName, const std::string& flag, bool withRegions, bool withTransition) {
+  const std::filesystem::path dir = dirName;
+  std::error_code ec;
+  if (dirName.empty()) fail("{}: empty folder name", flag);
+  if (!std::filesystem::is_directory(dir, ec))
+    fail("{} {}: no such folder (run `anatex coords` first)", flag, dirName);
+  auto need = [&](const char* name) {
+    std::filesystem::path p = dir / name;
+    std::error_code e;
+    if (!std::filesystem::exists(p, e)) fail("{} {}: missing {} (run `anatex coords` first)", flag, dirName, name);
+    return p;
+  };
+  CoordsDir c;
+  c.field.x2u = readImage<Vec3f>(need("x2u.nii.gz"));
+  c.field.mask = readImage<std::uint8_t>(need("mask.nii.gz"));
+  c.field.part = MaskVolume(c.field.mask.grid, PartLabelMap);
+  c.frames.du = readImage<Vec3f>(need("du.nii.gz"));
+  c.frames.dv = readImage<Vec3f>(need("dv.nii.gz"));
+  c.frames.dtau = readImage<Vec3f>(need("dtau.nii.gz"));
+  if (withRegions) c.regions = readImage<std::uint8_t>(need("regions.nii.gz"));
+  for (const auto* g : {&c.field.mask.grid, &c.frames.du.grid, &c.frames.dv.grid, &c.frames.dtau.grid})
+    if (!sameGrid(*g, c.grid())) fail("{} {}: the coordinate volumes are on different grids", flag, dirName);
+  if (withTransition) c.transition = readImage<float>(need("transition.nii.gz"));
+  if (withRegions && !sameGrid(c.regions.grid, c.grid()))
+    fail("{} {}: regions.nii.gz is not on the grid of x2u.nii.gz", flag, dirName);
+  if (withTransition && !sameGrid(c.transition.grid, c.grid()))
+    fail("{} {}: transition.nii.gz is not on the grid of x2u.nii.gz", flag, dirName);
+  return c;
 }
 
 }  // namespace anatex::cli

@@ -7,6 +7,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "anatex/coords/coordinate_field.h"
+#include "anatex/coords/frames.h"
 #include "anatex/core/progress.h"
 
 namespace anatex::cli {
@@ -26,6 +28,22 @@ void applyCommon(const CommonOptions& o);
 Progress makeProgress(const CommonOptions& o);
 // Prints an informational line to stderr unless --quiet.
 void info(const CommonOptions& o, const std::string& line);
+
+// A folder written by `anatex coords`, as the guided commands read it (`synth --coords`,
+// `metrics --coords`/`--coords-b`): x2u.nii.gz, mask.nii.gz, du/dv/dtau.nii.gz and, when
+// asked for, regions.nii.gz and transition.nii.gz. part.nii.gz is not read: field.part
+// is PartLabelMap everywhere (the guided synthesis and figures do not use it).
+struct CoordsDir {
+  CoordinateField field;
+  Frames frames;
+  MaskVolume regions;        // empty unless withRegions
+  Volume<float> transition;  // s_t (coords/regions.h); empty unless withTransition
+  const Grid& grid() const { return field.x2u.grid; }
+};
+// Throws anatex::Error naming `flag` and DIR: a missing folder or file ("--coords DIR:
+// missing x2u.nii.gz (run `anatex coords` first)"), or volumes on different grids.
+CoordsDir loadCoordsDir(const std::string& dir, const std::string& flag = "--coords", bool withRegions = false,
+                        bool withTransition = false);
 
 // Command registration, one per cmd_*.cpp file.
 void registerPhantom(CLI::App& app);

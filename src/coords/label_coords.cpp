@@ -46,6 +46,55 @@ MaskVolume selectLabel(const Volume<std::int32_t>& labels, int value, const std:
   return mask;
 }
 
+MaskVolume resampleLabel(const MaskVolume& mask, double spacingMm) {
+  if (!(spacingMm > 0)) fail("resample label: spacing must be > 0 mm (got {})", spacingMm);
+  const Grid& G = mask.grid;
+  Grid g = G;
+  Vec3 x0;  // the first new voxel centre in old continuous index
+  Vec3 step;  // new voxel step in old index units
+  double count = 1;
+  for (int a = 0; a < 3; ++a) {
+    const double extent = G.size[a] * G.spacing[a];
+    g.size[a] = std::max(1, static_cast<int>(std::lround(extent / spacingMm)));
+    g.spacing[a] = spacingMm;
+    step[a] = spacingMm / G.spacing[a];
+    // centre the new cells on the old extent [-0.5, size - 0.5] (old index)
+    x0[a] = -0.5 + 0.5 * step[a] + 0.5 * (G.size[a] - g.size[a] * step[a]);
+    count *= g.size[a];
+  }
+  if (count > 2147483647.0)
+    fail("resample label: {} mm voxels would give {:.0f} voxels (at most 2^31)", spacingMm, count);
+  g.origin = G.indexToWorld(x0);
+  MaskVolume out(g, 0);
+  auto at = [&](int i, int j, int k) -> double {
+    i = std::clamp(i, 0, G.size[0] - 1);
+    j = std::clamp(j, 0, G.size[1] - 1);
+    k = std::clamp(k, 0, G.size[2] - 1);
+    return mask.at(i, j, k) ? 1.0 : 0.0;
+  };
+  parallelFor(g.size[2], [&](std::int64_t k) {
+    for (int j = 0; j < g.size[1]; ++j)
+      for (int i = 0; i < g.size[0]; ++i) {
+        const double x[3] = {x0[0] + i * step[0], x0[1] + j * step[1], x0[2] + static_cast<double>(k) * step[2]};
+        int b[3];
+        double t[3];
+        for (int a = 0; a < 3; ++a) {
+          const double c = std::clamp(x[a], 0.0, static_cast<double>(G.size[a] - 1));
+          b[a] = std::min(static_cast<int>(std::floor(c)), std::max(0, G.size[a] - 2));
+          t[a] = c - b[a];
+        }
+        double v = 0;
+        for (int corner = 0; corner < 8; ++corner) {
+          double w = 1;
+          for (int a = 0; a < 3; ++a) w *= ((corner >> a) & 1) ? t[a] : 1 - t[a];
+          if (w > 0) v += w * at(b[0] + (corner & 1), b[1] + ((corner >> 1) & 1), b[2] + ((corner >> 2) & 1));
+        }
+        out.at(i, j, static_cast<int>(k)) = v >= 0.5 ? 1 : 0;
+      }
+  });
+  return out;
+}
+
 void LabelCoordsOptions::validate() const {
   if (!(capFraction > 0.0 && capFraction < 0.5))
     fail("label coords option capFraction = {} must lie in (0, 0.5)", capFraction);

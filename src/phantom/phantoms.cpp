@@ -23,6 +23,8 @@ void PhantomOptions::validate() const {
   if (shape == "ellipsoid") axes.validate("--axes");
   if (!(spacing >= 0.1 && spacing <= 10)) fail("--spacing: must be in [0.1, 10] mm (got {})", spacing);
   if (!(margin >= 0 && margin <= 200)) fail("--margin: must be in [0, 200] mm (got {})", margin);
+  if (!(bend >= 0.05 && bend <= 2)) fail("phantom: bend must be in [0.05, 2] (got {})", bend);
+  if (!(belly >= 0.5 && belly <= 1.5)) fail("phantom: belly must be in [0.5, 1.5] (got {})", belly);
 }
 
 namespace {
@@ -124,18 +126,18 @@ MRep phantomModel(const PhantomOptions& o) {
   if (o.shape == "scm") {
     Bend phi;
     // a gentle arc of radius 160 mm running up from the sternum, twisted by 40 degrees
-    phi.curve = [](double l) {
-      double R = 160, ang = l * 70.0 / R;
+    phi.curve = [bend = o.bend](double l) {
+      double R = 160 / bend, ang = l * 70.0 / R;
       return Vec3(R * (1 - std::cos(ang)) * 0.6, R * (1 - std::cos(ang)) * 0.8, R * std::sin(ang));
     };
     phi.up = Vec3(1, -0.5, 0).normalized();
     phi.twist = [](double x) { return (x / 70.0) * (20.0 * M_PI / 180.0); };
     phi.build();
     // spindle: widest and thickest in the belly, tapering to the tendons
-    auto width = [](double u) { return 3.0 + 5.0 * std::sin(M_PI * u); };
-    auto thick = [](double u, double v) {
+    auto width = [b = o.belly](double u) { return 3.0 + 5.0 * b * std::sin(M_PI * u); };
+    auto thick = [b = o.belly](double u, double v) {
       double across = 1.0 - 0.25 * (2 * v - 1) * (2 * v - 1);
-      return (1.6 + 3.2 * std::sin(M_PI * u)) * across;
+      return (1.6 + 3.2 * b * std::sin(M_PI * u)) * across;
     };
     MRep m = slabModel(phi, 21, 7, width, thick);
     m.name = "scm";

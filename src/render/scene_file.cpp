@@ -20,102 +20,38 @@ using nlohmann::json;
 
 namespace {
 
-struct Ctx {
-  std::string file;
-  [[noreturn]] void bad(const std::string& field, const std::string& msg) const {
-    fail("{}: {}: {}", file, field, msg);
-  }
-};
-
-std::string typeName(const json& j) {
-  if (j.is_null()) return "null";
-  if (j.is_boolean()) return "a boolean";
-  if (j.is_number()) return "a number";
-  if (j.is_string()) return "a string";
-  if (j.is_array()) return "a list";
-  return "an object";
-}
+// The typed field access is io/json_fields.h's, shared with the material files.
+using Ctx = JsonFile;
 
 void expectObject(const Ctx& c, const json& j, const std::string& field, const std::set<std::string>& known) {
-  if (!j.is_object()) c.bad(field, "expected an object, got " + typeName(j));
-  for (const auto& [k, v] : j.items())
-    if (!known.count(k) && k != "comment") {
-      std::string list;
-      for (const auto& n : known) list += (list.empty() ? "" : ", ") + n;
-      c.bad(field.empty() ? k : field + "." + k, "unknown field (known: " + list + ")");
-    }
+  c.expectObject(j, field, known);
 }
-
-std::string sub(const std::string& field, const std::string& key) { return field.empty() ? key : field + "." + key; }
-
-std::string getString(const Ctx& c, const json& j, const std::string& field) {
-  if (!j.is_string()) c.bad(field, "expected a string, got " + typeName(j));
-  return j.get<std::string>();
-}
-double getNumber(const Ctx& c, const json& j, const std::string& field) {
-  if (!j.is_number()) c.bad(field, "expected a number, got " + typeName(j));
-  const double v = j.get<double>();
-  if (!std::isfinite(v)) c.bad(field, "expected a finite number");
-  return v;
-}
-int getInt(const Ctx& c, const json& j, const std::string& field) {
-  if (!j.is_number_integer() && !j.is_number_unsigned()) c.bad(field, "expected an integer, got " + typeName(j));
-  const long long v = j.get<long long>();
-  if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) c.bad(field, "out of range");
-  return static_cast<int>(v);
-}
-bool getBool(const Ctx& c, const json& j, const std::string& field) {
-  if (!j.is_boolean()) c.bad(field, "expected true or false, got " + typeName(j));
-  return j.get<bool>();
-}
-Vec3 getVec3(const Ctx& c, const json& j, const std::string& field) {
-  if (!j.is_array() || j.size() != 3) c.bad(field, "expected a list of 3 numbers");
-  Vec3 v;
-  for (int k = 0; k < 3; ++k) v[k] = getNumber(c, j[k], fmt::format("{}[{}]", field, k));
-  return v;
-}
-
-fs::path resolve(const fs::path& dir, const std::string& p) {
-  fs::path q(p);
-  return q.is_absolute() ? q : (dir / q).lexically_normal();
-}
-
-SceneExemplar parseExemplar(const Ctx& c, const json& j, const std::string& field, const fs::path& dir) {
-  SceneExemplar e;
-  e.text = getString(c, j, field);
-  if (e.text.rfind("generated:", 0) == 0) {
-    e.generated = e.text.substr(10);
-    if (e.generated != "stripes" && e.generated != "blobs")
-      c.bad(field, "unknown generated exemplar \"" + e.text + "\" (generated:stripes, generated:blobs)");
-  } else {
-    if (e.text.empty()) c.bad(field, "empty path");
-    e.path = resolve(dir, e.text);
-  }
-  return e;
-}
+std::string typeName(const json& j) { return jsonTypeName(j); }
+std::string sub(const std::string& field, const std::string& key) { return subField(field, key); }
+std::string getString(const Ctx& c, const json& j, const std::string& field) { return c.getString(j, field); }
+double getNumber(const Ctx& c, const json& j, const std::string& field) { return c.getNumber(j, field); }
+int getInt(const Ctx& c, const json& j, const std::string& field) { return c.getInt(j, field); }
+bool getBool(const Ctx& c, const json& j, const std::string& field) { return c.getBool(j, field); }
+Vec3 getVec3(const Ctx& c, const json& j, const std::string& field) { return c.getVec3(j, field); }
+fs::path resolve(const fs::path& dir, const std::string& p) { return resolvePath(dir, p); }
 
 SceneMaterial parseMaterial(const Ctx& c, const json& j, const std::string& field, const fs::path& dir) {
   expectObject(c, j, field,
                {"exemplar", "exemplar_across", "colour", "period", "orient", "colour_transfer", "regions"});
   SceneMaterial m;
-  if (!j.contains("exemplar")) c.bad(sub(field, "exemplar"), "missing (an image path or generated:stripes/blobs)");
-  m.exemplar = parseExemplar(c, j["exemplar"], sub(field, "exemplar"), dir);
+  const bool regionExemplars = j.contains("regions") && j["regions"].is_object() && j["regions"].contains("exemplars");
+  if (j.contains("exemplar") && regionExemplars)
+    c.bad(sub(field, "exemplar"), "not used with regions.exemplars (they give every region's exemplar)");
+  if (j.contains("exemplar"))
+    m.exemplar = parseExemplarSpec(c, j["exemplar"], sub(field, "exemplar"), dir);
+  else if (!regionExemplars)
+    c.bad(sub(field, "exemplar"), "missing (an image path or generated:stripes/blobs)");
   if (j.contains("exemplar_across"))
-    m.exemplarAcross = parseExemplar(c, j["exemplar_across"], sub(field, "exemplar_across"), dir);
-  if (j.contains("colour")) {
-    const json& col = j["colour"];
-    const std::string f = sub(field, "colour");
-    if (!col.is_array() || col.size() != 3) c.bad(f, "expected [r, g, b] with values 0..255");
-    for (int k = 0; k < 3; ++k) {
-      const int v = getInt(c, col[k], fmt::format("{}[{}]", f, k));
-      if (v < 0 || v > 255) c.bad(fmt::format("{}[{}]", f, k), "must be in 0..255");
-      m.colour[k] = static_cast<std::uint8_t>(v);
-    }
-  }
-  if (j.contains("period")) {
-    m.period = getNumber(c, j["period"], sub(field, "period"));
-    if (!(m.period >= 2 && m.period <= 64)) c.bad(sub(field, "period"), "must be in [2, 64] px");
-  }
+    m.exemplarAcross = parseExemplarSpec(c, j["exemplar_across"], sub(field, "exemplar_across"), dir);
+  ExemplarLook look{m.colour, m.period};
+  parseExemplarLook(c, j, field, look);
+  m.colour = look.colour;
+  m.period = look.period;
   if (j.contains("orient")) {
     m.orient = getString(c, j["orient"], sub(field, "orient"));
     if (m.orient != "full" && m.orient != "du" && m.orient != "none")
@@ -125,7 +61,7 @@ SceneMaterial parseMaterial(const Ctx& c, const json& j, const std::string& fiel
   if (j.contains("regions")) {
     const std::string f = sub(field, "regions");
     const json& r = j["regions"];
-    expectObject(c, r, f, {"axis", "thresholds", "transition_width"});
+    expectObject(c, r, f, {"axis", "thresholds", "transition_width", "exemplars", "exemplars_across"});
     RegionOptions ro;
     if (r.contains("axis")) {
       ro.axis = getString(c, r["axis"], f + ".axis");
@@ -148,6 +84,48 @@ SceneMaterial parseMaterial(const Ctx& c, const json& j, const std::string& fiel
       if (!(ro.transitionWidth > 0 && ro.transitionWidth <= 1)) c.bad(f + ".transition_width", "must be in (0, 1]");
     }
     m.regions = ro;
+    // one exemplar per region: the synthesis switches exemplars through a region atlas
+    const std::size_t R = ro.thresholds.size() + 1;
+    auto regionList = [&](const char* key) {
+      const std::string fk = f + "." + key;
+      const json& e = r[key];
+      if (!e.is_array()) c.bad(fk, "expected a list with one exemplar per region, got " + typeName(e));
+      if (e.size() != R)
+        c.bad(fk, fmt::format("{} exemplar{} given, but the thresholds make {} regions (one per region, region 1 "
+                              "first)",
+                              e.size(), e.size() == 1 ? "" : "s", R));
+      std::vector<synth::RegionExemplar> out;
+      for (std::size_t k = 0; k < e.size(); ++k)
+        out.push_back(synth::parseRegionExemplar(c, e[k], fmt::format("{}[{}]", fk, k), dir, look, false));
+      return out;
+    };
+    if (r.contains("exemplars")) {
+      m.regionExemplars = regionList("exemplars");
+      for (std::size_t k = 0; k < R; ++k) {
+        m.regionExemplars[k].name = fmt::format("region {}", k + 1);
+        if (m.regionExemplars[k].exemplarAcross && r.contains("exemplars_across"))
+          c.bad(m.regionExemplars[k].fieldAcross, "given both here and in exemplars_across");
+      }
+      if (r.contains("exemplars_across")) {
+        const std::vector<synth::RegionExemplar> across = regionList("exemplars_across");
+        for (std::size_t k = 0; k < R; ++k) {
+          if (across[k].exemplarAcross) c.bad(across[k].fieldAcross, "not allowed in exemplars_across");
+          m.regionExemplars[k].exemplarAcross = across[k].exemplar;
+          m.regionExemplars[k].acrossLook = across[k].look;
+          m.regionExemplars[k].fieldAcross = across[k].field;
+        }
+      }
+      if (m.exemplarAcross)  // the material's exemplar_across: the default of every region
+        for (auto& e : m.regionExemplars)
+          if (!e.exemplarAcross) {
+            e.exemplarAcross = m.exemplarAcross;
+            e.acrossLook = look;
+            e.fieldAcross = sub(field, "exemplar_across");
+          }
+      m.exemplar = m.regionExemplars[0].exemplar;  // region 1's (reports, cache key)
+    } else if (r.contains("exemplars_across")) {
+      c.bad(f + ".exemplars_across", "needs \"exemplars\" (the along exemplars of the regions)");
+    }
   }
   return m;
 }
@@ -432,12 +410,9 @@ void Scene::validate() const {
     if (ctBox && !overlap(box, *ctBox))
       c.bad(S.isLabel() ? f + ".label" : f + ".mrep",
             fmt::format("the structure ({}) does not overlap the CT {} ({})", boxText(box), ctText, boxText(*ctBox)));
-    const auto checkExemplar = [&](const SceneExemplar& e, const std::string& field) {
-      if (!e.generated.empty()) return;
-      needFile(e.path, field);
-    };
-    checkExemplar(S.material.exemplar, f + ".material.exemplar");
-    if (S.material.exemplarAcross) checkExemplar(*S.material.exemplarAcross, f + ".material.exemplar_across");
+    checkExemplarFile(c, S.material.exemplar, f + ".material.exemplar");
+    if (S.material.exemplarAcross) checkExemplarFile(c, *S.material.exemplarAcross, f + ".material.exemplar_across");
+    for (const auto& r : S.material.regionExemplars) synth::checkRegionExemplarFiles(c, r);
   }
   for (std::size_t k = 0; k < render.clip.size(); ++k) {
     const SceneClip& cl = render.clip[k];

@@ -1,6 +1,8 @@
 #include "anatex/synth/synth.h"
 
 #include <algorithm>
+#include <atomic>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -16,15 +18,21 @@ namespace anatex::synth {
 void SynthOptions::validate() const {
   if (levels < 1 || levels > 6) fail("--levels must be in 1..6 (got {})", levels);
   if (taps < 2 || taps % 2 != 0 || taps > 32) fail("--taps must be even and in 2..32 (got {})", taps);
-  if (size < 2) fail("--size must be at least 2 (got {})", size);
+  const bool box = dims[0] || dims[1] || dims[2];
+  if (box && (dims[0] < 1 || dims[1] < 1 || dims[2] < 1))
+    fail("solid dimensions must all be positive (got {}x{}x{})", dims[0], dims[1], dims[2]);
+  const Index3 d = solidDims();
   const int f = 1 << levels;
-  if (size % f != 0) fail("--size {} must be a multiple of 2^levels = {} (see --levels)", size, f);
-  const int coarsest = size >> (levels - 1);
-  if (!periodic && coarsest < taps)
-    fail("--size {} is too small for {} levels of a bounded solid: the coarsest level ({}) must be at least "
-         "--taps ({}); use fewer --levels or --periodic",
-         size, levels, coarsest, taps);
-  if (periodic && coarsest < 2) fail("--size {} is too small for --levels {}", size, levels);
+  for (int size : d) {
+    if (size < 2) fail("--size must be at least 2 (got {})", size);
+    if (size % f != 0) fail("--size {} must be a multiple of 2^levels = {} (see --levels)", size, f);
+    const int coarsest = size >> (levels - 1);
+    if (!periodic && coarsest < taps)
+      fail("--size {} is too small for {} levels of a bounded solid: the coarsest level ({}) must be at least "
+           "--taps ({}); use fewer --levels or --periodic",
+           size, levels, coarsest, taps);
+    if (periodic && coarsest < 2) fail("--size {} is too small for --levels {}", size, levels);
+  }
   if (static_cast<int>(iterations.size()) != levels)
     fail("--iterations needs one count per level ({} levels, {} counts)", levels, iterations.size());
   for (int it : iterations)
@@ -45,9 +53,12 @@ void SynthOptions::validate() const {
   if (!(patchFalloff >= 0)) fail("--patch-falloff must be >= 0 (got {})", patchFalloff);
   if (!(modeBandwidth > 0)) fail("--mode-bandwidth must be > 0 (got {})", modeBandwidth);
   if (step < 1 || step > taps) fail("--step must be in 1..--taps (got {})", step);
-  if (!periodic && ((taps / 2) % step != 0 || ((size >> (levels - 1)) - taps / 2) % step != 0))
-    fail("--step {} must divide taps/2 and (coarsest size - taps/2) for a bounded solid", step);
-  if (periodic && (size >> (levels - 1)) % step != 0) fail("--step {} must divide the coarsest size {}", step, size >> (levels - 1));
+  for (int size : d) {
+    if (!periodic && ((taps / 2) % step != 0 || ((size >> (levels - 1)) - taps / 2) % step != 0))
+      fail("--step {} must divide taps/2 and (coarsest size - taps/2) for a bounded solid", step);
+    if (periodic && (size >> (levels - 1)) % step != 0)
+      fail("--step {} must divide the coarsest size {}", step, size >> (levels - 1));
+  }
   if (!axes[0] && !axes[1] && !axes[2]) fail("--axes must name at least one of x, y, z");
 }
 
@@ -106,7 +117,7 @@ struct Prepared {  // one distinct exemplar, all levels (index 0 = coarsest)
 
 // Per-level working state.
 struct LevelState {
-  int n = 0;        // edge length
+  Index3 d{0, 0, 0};  // dimensions (x, y, z)
   int C = 0;        // channels (colour + feature)
   int colourC = 0;
   int shift = 0;    // finest = this level << shift
@@ -236,12 +247,23 @@ class Engine {
   }
 
   void checkGuidance() const {
-    const Index3 want{o_.size, o_.size, o_.size};
+    const Index3 want = o_.solidDims();
     auto check = [&](const Grid& g, const char* what) {
       if (g.size != want)
-        fail("guidance {} is {}x{}x{} but the solid is {}^3 (--size)", what, g.size[0], g.size[1], g.size[2], o_.size);
+        fail("guidance {} is {}x{}x{} but the solid is {}x{}x{} (--size)", what, g.size[0], g.size[1], g.size[2],
+             want[0], want[1], want[2]);
     };
     if (g_.frames) check(g_.frames->grid, "frames");
+    if (g_.projectedDirection) check(g_.projectedDirection->grid, "projected direction");
+    if (g_.frames && g_.projectedDirection) fail("guidance: give frames or a projected direction, not both");
+    if (g_.modelCoords) {
+      check(g_.modelCoords->grid, "model coordinates");
+      for (float sc : g_.modelScale)
+        if (!(sc > 0) || !std::isfinite(sc)) fail("guidance model scale must be positive (got {})", sc);
+      for (const auto& ax : g_.modelAxes)
+        for (int c : ax)
+          if (c < 0 || c > 2) fail("guidance model axes must be 0, 1 or 2 (got {})", c);
+    }
     if (g_.mask) check(g_.mask->grid, "mask");
     if (g_.transitionValue) {
       check(g_.transitionValue->grid, "transition value");
@@ -253,52 +275,78 @@ class Engine {
 
   // ---------------------------------------------------------------- geometry helpers
   std::size_t lin(int x, int y, int z) const {
-    return (static_cast<std::size_t>(z) * S_.n + y) * S_.n + x;
+    return (static_cast<std::size_t>(z) * S_.d[1] + y) * S_.d[0] + x;
   }
-  int wrapOrClamp(int c) const {
-    const int n = S_.n;
+  std::size_t voxelCount() const { return static_cast<std::size_t>(S_.d[0]) * S_.d[1] * S_.d[2]; }
+  // Periodic wrap or bounded clamp of coordinate c along dimension dim.
+  int wrapOrClamp(int c, int dim) const {
+    const int n = S_.d[dim];
     if (o_.periodic) return ((c % n) + n) % n;
     return std::clamp(c, 0, n - 1);
   }
   int half() const { return o_.taps / 2; }
   int st() const { return o_.step; }
-  int slotsPerAxis() const {
-    const int hs = (S_.n + st() - 1) / st();
-    return S_.n * hs * hs;
-  }
-  // Centre slot of voxel c on axis a (in-plane coordinates must be even).
+  // Centre slots per in-plane dimension (centres every step() voxels).
+  int slotsAlong(int dim) const { return (S_.d[dim] + st() - 1) / st(); }
+  int slotsPerAxis(int a) const { return S_.d[a] * slotsAlong(kPlane[a][0]) * slotsAlong(kPlane[a][1]); }
+  // Centre slot of voxel c on axis a (in-plane coordinates must be multiples of step()).
   int slot(int a, const Index3& c) const {
-    const int h2 = (S_.n + st() - 1) / st();
-    return (c[a] * h2 + c[kPlane[a][1]] / st()) * h2 + c[kPlane[a][0]] / st();
+    return (c[a] * slotsAlong(kPlane[a][1]) + c[kPlane[a][1]] / st()) * slotsAlong(kPlane[a][0]) + c[kPlane[a][0]] / st();
   }
   Index3 unslot(int a, int s) const {
-    const int h2 = (S_.n + st() - 1) / st();
+    const int hp = slotsAlong(kPlane[a][0]), hq = slotsAlong(kPlane[a][1]);
     Index3 c{};
-    c[kPlane[a][0]] = st() * (s % h2);
-    s /= h2;
-    c[kPlane[a][1]] = st() * (s % h2);
-    c[a] = s / h2;
+    c[kPlane[a][0]] = st() * (s % hp);
+    s /= hp;
+    c[kPlane[a][1]] = st() * (s % hq);
+    c[a] = s / hq;
     return c;
   }
-  bool inPlaneRange(int v) const {  // a centre's in-plane coordinate is allowed
-    if (v < 0 || v >= S_.n || (v % st())) return false;
+  bool inPlaneRange(int v, int dim) const {  // a centre's in-plane coordinate along dim is allowed
+    const int n = S_.d[dim];
+    if (v < 0 || v >= n || (v % st())) return false;
     if (o_.periodic) return true;
-    return v >= half() && v <= S_.n - o_.taps + half();
+    return v >= half() && v <= n - o_.taps + half();
   }
   bool isCentre(int a, const Index3& c) const {
     if (!o_.axes[a]) return false;
-    if (!inPlaneRange(c[kPlane[a][0]]) || !inPlaneRange(c[kPlane[a][1]])) return false;
+    if (!inPlaneRange(c[kPlane[a][0]], kPlane[a][0]) || !inPlaneRange(c[kPlane[a][1]], kPlane[a][1])) return false;
     if (!S_.active.empty() && !S_.active[lin(c[0], c[1], c[2])]) return false;
     return true;
   }
   std::size_t finestVoxel(const Index3& c) const {
-    const int s = S_.shift, n = o_.size;
-    return (static_cast<std::size_t>(std::min(c[2] << s, n - 1)) * n + std::min(c[1] << s, n - 1)) * n +
-           std::min(c[0] << s, n - 1);
+    const int s = S_.shift;
+    const Index3 n = o_.solidDims();
+    return (static_cast<std::size_t>(std::min(c[2] << s, n[2] - 1)) * n[1] + std::min(c[1] << s, n[1] - 1)) * n[0] +
+           std::min(c[0] << s, n[0] - 1);
   }
-  const Mat3f* frameAt(const Index3& c) const {
-    if (!g_.frames) return nullptr;
-    return &g_.frames->data[finestVoxel(c)];
+  bool framed() const { return g_.frames || g_.projectedDirection; }
+  // The neighbourhood frame of slice axis a at voxel c (columns kPlane[a] span the slice,
+  // column a is its normal), or nullptr when axis-aligned. With Guidance::frames, the
+  // voxel's frame; with Guidance::projectedDirection (Chen et al. 2009's 2-D rotation),
+  // the slice keeps its normal e_a and turns in its plane so that its columns run along
+  // the projection of the direction (identity where the projection is below 0.1).
+  const float* frameFor(int a, const Index3& c, float* buf) const {
+    if (g_.frames) return g_.frames->data[finestVoxel(c)].data();
+    if (!g_.projectedDirection) return nullptr;
+    const Vec3f& d = g_.projectedDirection->data[finestVoxel(c)];
+    const int p = kPlane[a][0], q = kPlane[a][1];
+    float cp = d[p], cq = d[q];
+    const float len = std::sqrt(cp * cp + cq * cq);
+    if (len < 0.1f) {
+      cp = 1;
+      cq = 0;
+    } else {
+      cp /= len;
+      cq /= len;
+    }
+    for (int i = 0; i < 9; ++i) buf[i] = 0;
+    buf[a * 3 + a] = 1;
+    buf[p * 3 + p] = cp;  // column p: cos e_p + sin e_q
+    buf[p * 3 + q] = cq;
+    buf[q * 3 + p] = -cq;  // column q: -sin e_p + cos e_q
+    buf[q * 3 + q] = cp;
+    return buf;
   }
 
   // Trilinear sample of all channels at continuous voxel position p.
@@ -313,8 +361,8 @@ class Engine {
     const int C = S_.C;
     for (int ch = 0; ch < C; ++ch) out[ch] = 0;
     for (int corner = 0; corner < 8; ++corner) {
-      int x = wrapOrClamp(i0[0] + (corner & 1)), y = wrapOrClamp(i0[1] + ((corner >> 1) & 1)),
-          z = wrapOrClamp(i0[2] + ((corner >> 2) & 1));
+      int x = wrapOrClamp(i0[0] + (corner & 1), 0), y = wrapOrClamp(i0[1] + ((corner >> 1) & 1), 1),
+          z = wrapOrClamp(i0[2] + ((corner >> 2) & 1), 2);
       double w = ((corner & 1) ? f[0] : 1 - f[0]) * (((corner >> 1) & 1) ? f[1] : 1 - f[1]) *
                  (((corner >> 2) & 1) ? f[2] : 1 - f[2]);
       if (w == 0) continue;
@@ -326,26 +374,80 @@ class Engine {
   // The slice neighbourhood of centre c on axis a (N*N*C floats, exemplar layout).
   void gather(int a, const Index3& c, float* out) const {
     const int N = o_.taps, h = half(), C = S_.C, p = kPlane[a][0], q = kPlane[a][1];
-    const Mat3f* R = frameAt(c);
-    if (!R) {
+    float buf[9];
+    const float* M = frameFor(a, c, buf);
+    if (!M) {
       for (int b = 0; b < N; ++b)
         for (int t = 0; t < N; ++t) {
           Index3 v = c;
-          v[p] = wrapOrClamp(c[p] + t - h);
-          v[q] = wrapOrClamp(c[q] + b - h);
+          v[p] = wrapOrClamp(c[p] + t - h, p);
+          v[q] = wrapOrClamp(c[q] + b - h, q);
           const float* src = &S_.val[lin(v[0], v[1], v[2]) * C];
           for (int ch = 0; ch < C; ++ch) *out++ = src[ch];
         }
       return;
     }
-    const float* M = R->data();
+    const Index3 n = S_.d;
+    const std::size_t sy = static_cast<std::size_t>(n[0]), sz = static_cast<std::size_t>(n[0]) * n[1];
+    const float* val = S_.val.data();
     for (int b = 0; b < N; ++b)
       for (int t = 0; t < N; ++t) {
-        double du = t - h, dv = b - h, pos[3];
-        for (int d = 0; d < 3; ++d) pos[d] = c[d] + M[p * 3 + d] * du + M[q * 3 + d] * dv;
-        sampleTrilinear(pos, out);
+        const float du = static_cast<float>(t - h), dv = static_cast<float>(b - h);
+        const float x = c[0] + M[p * 3 + 0] * du + M[q * 3 + 0] * dv, y = c[1] + M[p * 3 + 1] * du + M[q * 3 + 1] * dv,
+                    z = c[2] + M[p * 3 + 2] * du + M[q * 3 + 2] * dv;
+        const float fx = std::floor(x), fy = std::floor(y), fz = std::floor(z);
+        const int ix = static_cast<int>(fx), iy = static_cast<int>(fy), iz = static_cast<int>(fz);
+        if (ix >= 0 && iy >= 0 && iz >= 0 && ix + 1 < n[0] && iy + 1 < n[1] && iz + 1 < n[2]) {
+          // interior: the eight corners directly
+          const float ax = x - fx, ay = y - fy, az = z - fz;
+          const float w00 = (1 - ay) * (1 - az), w10 = ay * (1 - az), w01 = (1 - ay) * az, w11 = ay * az;
+          const float* v0 = val + ((iz * sz) + iy * sy + ix) * C;
+          const float* v1 = v0 + sy * C;
+          const float* v2 = v0 + sz * C;
+          const float* v3 = v2 + sy * C;
+          for (int ch = 0; ch < C; ++ch)
+            out[ch] = (1 - ax) * (w00 * v0[ch] + w10 * v1[ch] + w01 * v2[ch] + w11 * v3[ch]) +
+                      ax * (w00 * v0[C + ch] + w10 * v1[C + ch] + w01 * v2[C + ch] + w11 * v3[C + ch]);
+        } else {
+          const double pos[3] = {x, y, z};
+          sampleTrilinear(pos, out);
+        }
         out += C;
       }
+  }
+
+  // The model coordinates at (this level's) voxel c, in exemplar pixels of this level.
+  std::array<double, 3> modelPixels(const Index3& c) const {
+    const Vec3f& m = g_.modelCoords->data[finestVoxel(c)];
+    // a whole-pixel offset per coordinate from the seed (the same at every level), so
+    // that different seeds give independent textures and the same seed corresponding ones
+    const double f = 1 << S_.shift;
+    std::array<double, 3> out;
+    for (int i = 0; i < 3; ++i)
+      out[i] = (m[i] * g_.modelScale[i] +
+                static_cast<double>(uniformInt(1 << 12, o_.seed, 0x0ff5e7ULL, i) << (o_.levels - 1))) / f;
+    return out;
+  }
+  // A key of the model-coordinate cell (one pixel of this level) of voxel c.
+  std::uint64_t modelCell(const Index3& c) const {
+    auto m = modelPixels(c);
+    std::uint64_t k = 0x6d6f64656cULL;
+    for (double x : m) k = hashKeys(k, static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(x))));
+    return k;
+  }
+  // The anchor nearest to the model-mapped exemplar position of centre c on axis a.
+  int mappedAnchor(int a, const Index3& c) const {
+    const ExemplarLevel& E = ex(a);
+    auto m = modelPixels(c);
+    const int nA = static_cast<int>(E.anchorPixel.size());
+    const int loX = E.anchorX(0), loY = E.anchorY(0), hiX = E.anchorX(nA - 1), hiY = E.anchorY(nA - 1);
+    auto wrap = [](double x, int lo, int hi) {  // periodic over [lo, hi]
+      const int w = hi - lo + 1;
+      long t = std::lround(std::floor(x));
+      return lo + static_cast<int>(((t % w) + w) % w);
+    };
+    int id = E.anchorAt(wrap(m[g_.modelAxes[a][0]], loX, hiX), wrap(m[g_.modelAxes[a][1]], loY, hiY));
+    return id >= 0 ? id : 0;
   }
 
   bool allowed(int a, const Index3& c, int anchor) const {
@@ -366,9 +468,9 @@ class Engine {
   // ---------------------------------------------------------------- search
   void search(int iteration, bool useAnn) {
     const int N = o_.taps, C = S_.C, D = N * N * C;
-    const int slots = slotsPerAxis();
     for (int a = 0; a < 3; ++a) {
       if (!o_.axes[a]) continue;
+      const int slots = slotsPerAxis(a);
       const ExemplarLevel& E = ex(a);
       const int d = E.pca.dims(), K = E.coherenceK;
       const std::vector<int>& prev = S_.match[a];
@@ -396,16 +498,17 @@ class Engine {
         };
         int best = -1;
         float bestD = std::numeric_limits<float>::infinity();
-        auto consider = [&](int id) {
+        auto consider = [&](int id, float bias = 1.f) {
           if (id < 0) return;
           if (restricted() && !allowed(a, c, id)) return;
-          float dist = pcaDist(id);
+          float dist = pcaDist(id) * bias;
           if (dist < bestD) {
             bestD = dist;
             best = id;
           }
         };
-        const std::uint64_t key = hashKeys(o_.seed, 0x5ea2c4ULL, level_, iteration, a, s);
+        const std::uint64_t key = g_.modelCoords ? hashKeys(o_.seed, 0x5ea2c5ULL, level_, iteration, a, modelCell(c))
+                                                 : hashKeys(o_.seed, 0x5ea2c4ULL, level_, iteration, a, s);
         if (useAnn) {
           int k = restricted() ? 16 : 1;
           idx.resize(k);
@@ -419,12 +522,12 @@ class Engine {
             for (int dp = -1; dp <= 1; ++dp) {
               Index3 cn = c;
               if (o_.periodic) {
-                cn[p] = wrapOrClamp(c[p] + st() * dp);
-                cn[qa] = wrapOrClamp(c[qa] + st() * dq);
+                cn[p] = wrapOrClamp(c[p] + st() * dp, p);
+                cn[qa] = wrapOrClamp(c[qa] + st() * dq, qa);
               } else {
                 cn[p] = c[p] + st() * dp;
                 cn[qa] = c[qa] + st() * dq;
-                if (cn[p] < 0 || cn[p] >= S_.n || cn[qa] < 0 || cn[qa] >= S_.n) continue;
+                if (cn[p] < 0 || cn[p] >= S_.d[p] || cn[qa] < 0 || cn[qa] >= S_.d[qa]) continue;
               }
               int m = prev[slot(a, cn)];
               if (m < 0) continue;
@@ -438,8 +541,8 @@ class Engine {
           for (int dn = -1; dn <= 1; dn += 2) {
             Index3 cn = c;
             cn[a] = c[a] + dn;
-            if (o_.periodic) cn[a] = wrapOrClamp(cn[a]);
-            else if (cn[a] < 0 || cn[a] >= S_.n) continue;
+            if (o_.periodic) cn[a] = wrapOrClamp(cn[a], a);
+            else if (cn[a] < 0 || cn[a] >= S_.d[a]) continue;
             int m = prev[slot(a, cn)];
             if (m >= 0 && std::find(cand.begin(), cand.end(), m) == cand.end()) cand.push_back(m);
           }
@@ -452,6 +555,8 @@ class Engine {
           if (best < 0)  // every candidate was forbidden: a wider random search
             for (int r = 0; r < 64 && best < 0; ++r) consider(static_cast<int>(uniformInt(nAnchors, key, 1000 + r)));
         }
+        // the model map stays a candidate, preferred where it is nearly as good
+        if (g_.modelCoords) consider(mappedAnchor(a, c), g_.modelPreference);
         if (best < 0) best = prev[s] >= 0 ? prev[s] : 0;
         E.neighbourhood(best, full.data());
         float acc = 0;
@@ -483,7 +588,8 @@ class Engine {
     IterationRecord r;
     r.level = level_;
     r.iteration = iteration;
-    r.size = S_.n;
+    r.size = S_.d[0];
+    r.dims = S_.d;
     r.energy = count ? sumRms / count : 0;
     r.kopfEnergy = count ? sumKopf / count : 0;
     r.seconds = seconds;
@@ -612,7 +718,8 @@ class Engine {
   // propose (Kwatra 2005 / Kopf 2007 IRLS) and becomes their weighted mean, or with the
   // discrete solver the proposal nearest to that mean.
   void optimise(const std::vector<std::vector<float>>* factors, bool unitWeights) {
-    const int n = S_.n, C = S_.C, N = o_.taps, h = half();
+    const int C = S_.C, N = o_.taps, h = half();
+    const Index3 n = S_.d;
     std::vector<float> out(S_.val.size());
     const double wexp = (o_.r - 2.0) / 2.0;
     const double floorD2 = 1e-2 * N * N * C;
@@ -626,15 +733,19 @@ class Engine {
         w[a][s] = unitWeights ? 1.f : static_cast<float>(std::pow(std::max<double>(S_.dist2[a][s], floorD2), wexp));
       });
     }
-    const bool framed = g_.frames != nullptr;
+    const bool framed = this->framed();
     // Per-tap falloff factor (--patch-falloff), separable: fall[t] * fall[b].
     float fall[32];
     for (int t = 0; t < N; ++t) {
       const double d = t - h + 0.5, sg = o_.patchFalloff * N;
       fall[t] = o_.patchFalloff > 0 ? static_cast<float>(std::exp(-d * d / (2 * sg * sg))) : 1.f;
     }
-    parallelForDynamic(static_cast<std::int64_t>(n) * n, 16, [&](std::int64_t row) {
-      const int y = static_cast<int>(row % n), z = static_cast<int>(row / n);
+    if (framed && o_.solver == Solver::Best && scatterFits()) {
+      optimiseFramedBest(factors, w, fall);
+      return;
+    }
+    parallelForDynamic(static_cast<std::int64_t>(n[1]) * n[2], 16, [&](std::int64_t row) {
+      const int y = static_cast<int>(row % n[1]), z = static_cast<int>(row / n[1]);
       constexpr int kMax = 4096;
       thread_local std::vector<float> vals, wts;
       thread_local std::vector<std::int64_t> ids;
@@ -642,7 +753,7 @@ class Engine {
       wts.resize(kMax);
       ids.resize(kMax);
       std::vector<double> mean(C);
-      for (int x = 0; x < n; ++x) {
+      for (int x = 0; x < n[0]; ++x) {
         const Index3 v{x, y, z};
         const std::size_t lv = lin(x, y, z);
         float* dst = &out[lv * C];
@@ -670,18 +781,18 @@ class Engine {
             int nP = 0, nQ = 0, tP[32], iP[32], bQ[32], iQ[32];
             for (int t = 0; t < N; ++t) {
               int cp = v[p] - (t - h);
-              if (o_.periodic) cp = ((cp % n) + n) % n;
-              if (inPlaneRange(cp)) tP[nP] = t, iP[nP++] = cp / st();
+              if (o_.periodic) cp = ((cp % n[p]) + n[p]) % n[p];
+              if (inPlaneRange(cp, p)) tP[nP] = t, iP[nP++] = cp / st();
               int cq = v[q] - (t - h);
-              if (o_.periodic) cq = ((cq % n) + n) % n;
-              if (inPlaneRange(cq)) bQ[nQ] = t, iQ[nQ++] = cq / st();
+              if (o_.periodic) cq = ((cq % n[q]) + n[q]) % n[q];
+              if (inPlaneRange(cq, q)) bQ[nQ] = t, iQ[nQ++] = cq / st();
             }
-            const int h2 = (n + st() - 1) / st();
+            const int hp = slotsAlong(p), hq = slotsAlong(q);
             const int* matchA = S_.match[a].data();
             const float* wA = w[a].data();
             for (int jq = 0; jq < nQ; ++jq) {
               const int b = bQ[jq];
-              const int rowSlot = (v[a] * h2 + iQ[jq]) * h2;
+              const int rowSlot = (v[a] * hq + iQ[jq]) * hp;
               for (int jp = 0; jp < nP; ++jp) {
                 const int t = tP[jp];
                 const int s = rowSlot + iP[jp];
@@ -817,30 +928,182 @@ class Engine {
     S_.val = std::move(out);
   }
 
+  // Proposal ids of the scatter path: (axis 2 bits, slot 28 bits).
+  bool scatterFits() const {
+    for (int a = 0; a < 3; ++a)
+      if (o_.axes[a] && slotsPerAxis(a) >= (1 << 28)) return false;
+    return true;
+  }
+
+  // The framed optimisation for Solver::Best, in scatter form; the same proposals as the
+  // gather of optimiseFramed, found from the centres' side. A centre c's rotated slice
+  // neighbourhood covers the voxels v with |n . (v - c)| < 1/2 and in-plane offset
+  // (lp, lq) = (M_p . (v - c), M_q . (v - c)) in [-h, h - 1]^2; each such voxel lies in the
+  // unit cell of exactly one tap (t, b) (|lp - (t - h)| <= 1/2, |lq - (b - h)| <= 1/2), and
+  // the integer points of a tap's unit cell are among the 8 corners of floor(tap
+  // position), because a unit cube extends less than one voxel along every grid axis. So
+  // every centre visits 8 corners per tap. A voxel copies the proposal with the largest
+  // weight w_c (1 - |n . (v - c)|) * histogram factor * falloff, the exemplar sampled
+  // bilinearly at anchor + (lp, lq), like the gather. The maximum is taken with a 64-bit
+  // atomic on (the weight's top 24 bits, axis, slot), a total order, so the result does
+  // not depend on the threads' order. Cost: 8 N^2 cheap tests per centre instead of a
+  // search of the centres around every voxel.
+  void optimiseFramedBest(const std::vector<std::vector<float>>* factors, const std::array<std::vector<float>, 3>& w,
+                          const float* fall) {
+    const int C = S_.C, N = o_.taps, h = half();
+    const Index3 n = S_.d;
+    const std::size_t V = voxelCount();
+    std::vector<std::atomic<std::uint64_t>> best(V);
+    parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) { best[v].store(0, std::memory_order_relaxed); });
+    // the exemplar position (continuous) of voxel v in centre c's neighbourhood
+    auto local = [&](int a, const Index3& c, const float* M, const int* v, double& lp, double& lq, double& ln) {
+      const int p = kPlane[a][0], q = kPlane[a][1];
+      lp = lq = ln = 0;
+      for (int d = 0; d < 3; ++d) {
+        int off = v[d] - c[d];
+        if (o_.periodic) {  // the nearest periodic image
+          if (off > n[d] / 2) off -= n[d];
+          if (off < -n[d] / 2) off += n[d];
+        }
+        lp += M[p * 3 + d] * off;
+        lq += M[q * 3 + d] * off;
+        ln += M[a * 3 + d] * off;
+      }
+    };
+    for (int a = 0; a < 3; ++a) {
+      if (!o_.axes[a]) continue;
+      const ExemplarLevel& E = ex(a);
+      const std::vector<float>* fac = factors ? &(*factors)[exOf_[a]] : nullptr;
+      const int p = kPlane[a][0], q = kPlane[a][1];
+      parallelForDynamic(static_cast<std::int64_t>(S_.match[a].size()), 256, [&](std::int64_t s) {
+        const int id = S_.match[a][s];
+        if (id < 0) return;
+        const Index3 c = unslot(a, static_cast<int>(s));
+        float buf[9];
+        const float* M = frameFor(a, c, buf);
+        for (int b = 0; b < N; ++b)
+          for (int t = 0; t < N; ++t) {
+            const double tp = t - h, tq = b - h;
+            int base[3];
+            for (int d = 0; d < 3; ++d)
+              base[d] = static_cast<int>(std::floor(c[d] + M[p * 3 + d] * tp + M[q * 3 + d] * tq));
+            for (int corner = 0; corner < 8; ++corner) {
+              int v[3] = {base[0] + (corner & 1), base[1] + ((corner >> 1) & 1), base[2] + ((corner >> 2) & 1)};
+              double lp, lq, ln;
+              local(a, c, M, v, lp, lq, ln);
+              if (!(std::abs(ln) < 0.5) || !(std::abs(lp - tp) <= 0.5) || !(std::abs(lq - tq) <= 0.5)) continue;
+              const double fx = lp + h, fy = lq + h;
+              if (fx < 0 || fy < 0 || fx > N - 1 || fy > N - 1) continue;
+              bool inside = true;
+              for (int d = 0; d < 3; ++d) {
+                if (o_.periodic) v[d] = ((v[d] % n[d]) + n[d]) % n[d];
+                else if (v[d] < 0 || v[d] >= n[d]) inside = false;
+              }
+              if (!inside) continue;
+              const std::size_t lv = lin(v[0], v[1], v[2]);
+              if (!S_.active.empty() && !S_.active[lv]) continue;
+              const double ex = E.anchorX(id) - h + fx, ey = E.anchorY(id) - h + fy;
+              const std::size_t pix = static_cast<std::size_t>(std::lround(ey)) * E.image.width + std::lround(ex);
+              float wt = w[a][s] * static_cast<float>(1.0 - std::abs(ln)) * (fac ? (*fac)[pix] : 1.f);
+              if (o_.patchFalloff > 0) {
+                const double sg = o_.patchFalloff * N, dp = fx - h + 0.5, dq = fy - h + 0.5;
+                wt *= static_cast<float>(std::exp(-(dp * dp + dq * dq) / (2 * sg * sg)));
+              }
+              if (!(wt > 0)) continue;
+              const std::uint64_t key = (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(wt) >> 8) << 30) |
+                                        (static_cast<std::uint64_t>(a) << 28) | static_cast<std::uint64_t>(s);
+              std::uint64_t cur = best[lv].load(std::memory_order_relaxed);
+              while (key > cur && !best[lv].compare_exchange_weak(cur, key, std::memory_order_relaxed)) {
+              }
+            }
+          }
+      });
+    }
+    (void)fall;  // the falloff is evaluated at the exact in-plane position above
+    parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t lvi) {
+      const std::uint64_t key = best[lvi].load(std::memory_order_relaxed);
+      if (!key) return;  // no proposal: keep the value
+      const int a = static_cast<int>((key >> 28) & 3), s = static_cast<int>(key & ((1u << 28) - 1));
+      const ExemplarLevel& E = ex(a);
+      const int id = S_.match[a][s];
+      const Index3 c = unslot(a, s);
+      float buf[9];
+      const float* M = frameFor(a, c, buf);
+      const std::size_t lv = static_cast<std::size_t>(lvi);
+      const int v[3] = {static_cast<int>(lv % n[0]), static_cast<int>((lv / n[0]) % n[1]),
+                        static_cast<int>(lv / (static_cast<std::size_t>(n[0]) * n[1]))};
+      double lp, lq, ln;
+      local(a, c, M, v, lp, lq, ln);
+      const double ex = E.anchorX(id) + lp, ey = E.anchorY(id) + lq;
+      const int x0 = static_cast<int>(std::floor(ex)), y0 = static_cast<int>(std::floor(ey));
+      const double ax = ex - x0, ay = ey - y0;
+      const int x1 = std::min(x0 + 1, E.image.width - 1), y1 = std::min(y0 + 1, E.image.height - 1);
+      for (int ch = 0; ch < C; ++ch)
+        S_.val[lv * C + ch] =
+            static_cast<float>((1 - ay) * ((1 - ax) * E.image.at(x0, y0, ch) + ax * E.image.at(x1, y0, ch)) +
+                               ay * ((1 - ax) * E.image.at(x0, y1, ch) + ax * E.image.at(x1, y1, ch)));
+    });
+  }
+
   // The framed (rotated-neighbourhood) gather: every centre c whose rotated slice
   // neighbourhood passes within half a voxel of v contributes the exemplar value at v's
   // in-plane position (bilinear), weighted by (1 - distance to the slice plane).
+  // The candidate centres are enumerated in the slab |n_v . (c - v)| < 1 around v's own
+  // slice plane (n_v: v's frame normal of this axis), solved for the coordinate along
+  // which n_v is largest (about 3 per column instead of a whole cube); each is then tested
+  // exactly in its own frame. Frames that turn by more than ~30 degrees between
+  // neighbouring voxels can lose a few contributions; the guided stage smooths them.
   template <class Push>
   void optimiseFramed(int a, const Index3& v, const ExemplarLevel& E, const std::vector<float>* fac,
                       const std::vector<float>& w, Push& push, int exId) const {
-    const int n = S_.n, C = S_.C, N = o_.taps, h = half(), p = kPlane[a][0], q = kPlane[a][1];
+    const int C = S_.C, N = o_.taps, h = half(), p = kPlane[a][0], q = kPlane[a][1];
+    const Index3 n = S_.d;
     const int rad = static_cast<int>(std::ceil(h * 1.4143)) + 1;
-    std::vector<float> px(C);
-    for (int dz = -rad; dz <= rad; ++dz)
-      for (int dy = -rad; dy <= rad; ++dy)
-        for (int dx = -rad; dx <= rad; ++dx) {
-          Index3 c{v[0] + dx, v[1] + dy, v[2] + dz};
-          bool ok = true;
+    float px[8];
+    float bufV[9], buf[9];
+    const float* Mv = frameFor(a, v, bufV);
+    const double nv[3] = {Mv[a * 3 + 0], Mv[a * 3 + 1], Mv[a * 3 + 2]};
+    int k = 0;
+    for (int d = 1; d < 3; ++d)
+      if (std::abs(nv[d]) > std::abs(nv[k])) k = d;
+    const int d1 = (k + 1) % 3, d2 = (k + 2) % 3;
+    // unit steps along d1, d2, k (no dynamically indexed stores in the loop: they stall
+    // the store-to-load forwarding)
+    const int e1x = d1 == 0, e1y = d1 == 1, e1z = d1 == 2, e2x = d2 == 0, e2y = d2 == 1, e2z = d2 == 2;
+    const int ekx = k == 0, eky = k == 1, ekz = k == 2;
+    constexpr double kSlab = 1.0;  // half-thickness searched: 0.5 + slack for the frame's turn
+    // Centres have in-plane coordinates (p, q) that are multiples of step(): along those
+    // of d1, d2 only every step()-th offset is visited.
+    auto first = [&](int d) {
+      if (d == a) return -rad;
+      int o = -rad;
+      while (((v[d] + o) % st() + st()) % st()) ++o;
+      return o;
+    };
+    const int s1 = d1 == a ? 1 : st(), s2 = d2 == a ? 1 : st();
+    const int r2 = rad * rad;
+    for (int o1 = first(d1); o1 <= rad; o1 += s1)
+      for (int o2 = first(d2); o2 <= rad; o2 += s2) {
+        if (o1 * o1 + o2 * o2 > r2) continue;
+        const double r0 = nv[d1] * o1 + nv[d2] * o2;
+        double lo = (-kSlab - r0) / nv[k], hi = (kSlab - r0) / nv[k];
+        if (lo > hi) std::swap(lo, hi);
+        const int kLo = std::max(-rad, static_cast<int>(std::ceil(lo))), kHi = std::min(rad, static_cast<int>(std::floor(hi)));
+        for (int ok = kLo; ok <= kHi; ++ok) {
+          const int ox = o1 * e1x + o2 * e2x + ok * ekx, oy = o1 * e1y + o2 * e2y + ok * eky,
+                    oz = o1 * e1z + o2 * e2z + ok * ekz;
+          Index3 c{v[0] + ox, v[1] + oy, v[2] + oz};
+          bool inside = true;
           for (int d = 0; d < 3; ++d) {
-            if (o_.periodic) c[d] = ((c[d] % n) + n) % n;
-            else if (c[d] < 0 || c[d] >= n) ok = false;
+            if (o_.periodic) c[d] = ((c[d] % n[d]) + n[d]) % n[d];
+            else if (c[d] < 0 || c[d] >= n[d]) inside = false;
           }
-          if (!ok || (c[p] % st()) || (c[q] % st()) || !isCentre(a, c)) continue;
+          if (!inside || (c[p] % st()) || (c[q] % st()) || !isCentre(a, c)) continue;
           int s = slot(a, c);
           int id = S_.match[a][s];
           if (id < 0) continue;
-          const float* M = frameAt(c)->data();
-          const double off[3] = {-double(dx), -double(dy), -double(dz)};  // v - c
+          const float* M = frameFor(a, c, buf);
+          const double off[3] = {-double(ox), -double(oy), -double(oz)};  // v - c
           double lp = 0, lq = 0, ln = 0;
           for (int d = 0; d < 3; ++d) {
             lp += M[p * 3 + d] * off[d];
@@ -863,24 +1126,27 @@ class Engine {
             const double sg = o_.patchFalloff * N, dp = fx - h + 0.5, dq = fy - h + 0.5;
             wt *= static_cast<float>(std::exp(-(dp * dp + dq * dq) / (2 * sg * sg)));
           }
-          push(px.data(), wt, (static_cast<std::int64_t>(exId) << 40) | static_cast<std::int64_t>(pix));
+          push(px, wt, (static_cast<std::int64_t>(exId) << 40) | static_cast<std::int64_t>(pix));
         }
+      }
   }
 
   // ---------------------------------------------------------------- level setup
   void buildActive() {
     S_.active.clear();
     if (!g_.mask) return;
-    const int n = S_.n, s = S_.shift, f = 1 << s, N = o_.size;
-    std::vector<std::uint8_t> act(static_cast<std::size_t>(n) * n * n, 0);
-    parallelFor(n, [&](std::int64_t z) {
-      for (int y = 0; y < n; ++y)
-        for (int x = 0; x < n; ++x) {
+    const Index3 n = S_.d;
+    const int s = S_.shift, f = 1 << s;
+    const Index3 N = o_.solidDims();
+    std::vector<std::uint8_t> act(voxelCount(), 0);
+    parallelFor(n[2], [&](std::int64_t z) {
+      for (int y = 0; y < n[1]; ++y)
+        for (int x = 0; x < n[0]; ++x) {
           bool any = false;
-          for (int zz = int(z) * f; zz < std::min(N, int(z + 1) * f) && !any; ++zz)
-            for (int yy = y * f; yy < std::min(N, (y + 1) * f) && !any; ++yy)
-              for (int xx = x * f; xx < std::min(N, (x + 1) * f) && !any; ++xx)
-                any = g_.mask->data[(static_cast<std::size_t>(zz) * N + yy) * N + xx] != 0;
+          for (int zz = int(z) * f; zz < std::min(N[2], int(z + 1) * f) && !any; ++zz)
+            for (int yy = y * f; yy < std::min(N[1], (y + 1) * f) && !any; ++yy)
+              for (int xx = x * f; xx < std::min(N[0], (x + 1) * f) && !any; ++xx)
+                any = g_.mask->data[(static_cast<std::size_t>(zz) * N[1] + yy) * N[0] + xx] != 0;
           act[lin(x, y, int(z))] = any;
         }
     });
@@ -888,14 +1154,15 @@ class Engine {
     const int r = half();
     for (int d = 0; d < 3; ++d) {
       std::vector<std::uint8_t> tmp(act.size(), 0);
-      parallelFor(static_cast<std::int64_t>(n) * n, [&](std::int64_t line) {
-        int u = static_cast<int>(line % n), w2 = static_cast<int>(line / n);
-        for (int t = 0; t < n; ++t) {
+      const int d1 = (d + 1) % 3, d2 = (d + 2) % 3, nd = n[d];
+      parallelFor(static_cast<std::int64_t>(n[d1]) * n[d2], [&](std::int64_t line) {
+        int u = static_cast<int>(line % n[d1]), w2 = static_cast<int>(line / n[d1]);
+        for (int t = 0; t < nd; ++t) {
           std::uint8_t any = 0;
           for (int k = -r; k <= r && !any; ++k) {
             int tt = t + k;
-            if (o_.periodic) tt = ((tt % n) + n) % n;
-            else if (tt < 0 || tt >= n) continue;
+            if (o_.periodic) tt = ((tt % nd) + nd) % nd;
+            else if (tt < 0 || tt >= nd) continue;
             Index3 c{};
             c[d] = tt;
             c[(d + 1) % 3] = u;
@@ -915,26 +1182,37 @@ class Engine {
   }
 
   void randomInit() {
-    const int n = S_.n, C = S_.C;
-    S_.val.assign(static_cast<std::size_t>(n) * n * n * C, 0.f);
+    const int C = S_.C;
+    S_.val.assign(voxelCount() * C, 0.f);
     int a0 = o_.axes[2] ? 2 : (o_.axes[1] ? 1 : 0);
     const ExemplarLevel& E = ex(a0);
     const std::uint64_t P = static_cast<std::uint64_t>(E.image.width) * E.image.height;
-    parallelFor(static_cast<std::int64_t>(n) * n * n, [&](std::int64_t v) {
-      std::uint64_t px = uniformInt(P, o_.seed, 0x1417ULL, level_, v);
+    const int W = E.image.width, H = E.image.height;
+    parallelFor(static_cast<std::int64_t>(voxelCount()), [&](std::int64_t v) {
+      std::uint64_t px;
+      if (g_.modelCoords) {  // the exemplar mapped through the model coordinates
+        const Index3 c{static_cast<int>(v % S_.d[0]), static_cast<int>((v / S_.d[0]) % S_.d[1]),
+                       static_cast<int>(v / (static_cast<std::int64_t>(S_.d[0]) * S_.d[1]))};
+        auto m = modelPixels(c);
+        long x = std::lround(std::floor(m[g_.modelAxes[a0][0]])), y = std::lround(std::floor(m[g_.modelAxes[a0][1]]));
+        px = static_cast<std::uint64_t>(((y % H) + H) % H) * W + static_cast<std::uint64_t>(((x % W) + W) % W);
+      } else {
+        px = uniformInt(P, o_.seed, 0x1417ULL, level_, v);
+      }
       for (int ch = 0; ch < C; ++ch) S_.val[v * C + ch] = E.image.v[px * C + ch];
     });
   }
 
   void randomMatches() {
     for (int a = 0; a < 3; ++a) {
-      S_.match[a].assign(o_.axes[a] ? slotsPerAxis() : 0, -1);
+      S_.match[a].assign(o_.axes[a] ? slotsPerAxis(a) : 0, -1);
       S_.dist2[a].assign(S_.match[a].size(), 0.f);
       if (!o_.axes[a]) continue;
       const int nA = static_cast<int>(ex(a).anchorPixel.size());
       parallelFor(static_cast<std::int64_t>(S_.match[a].size()), [&](std::int64_t s) {
-        if (isCentre(a, unslot(a, static_cast<int>(s))))
-          S_.match[a][s] = static_cast<int>(uniformInt(nA, o_.seed, 0xa11ULL, level_, a, s));
+        const Index3 c = unslot(a, static_cast<int>(s));
+        if (!isCentre(a, c)) return;
+        S_.match[a][s] = g_.modelCoords ? mappedAnchor(a, c) : static_cast<int>(uniformInt(nA, o_.seed, 0xa11ULL, level_, a, s));
       });
     }
   }
@@ -942,11 +1220,12 @@ class Engine {
   // Trilinear upsampling of the coarser solid (Kopf 2007: each level starts from the
   // upsampled previous one); voxels outside the active region keep their random values.
   void upsampleValues(const LevelState& coarse) {
-    const int n = S_.n, C = S_.C, nc = coarse.n;
-    auto cw = [&](int c) { return o_.periodic ? ((c % nc) + nc) % nc : std::clamp(c, 0, nc - 1); };
-    parallelFor(static_cast<std::int64_t>(n) * n, [&](std::int64_t row) {
-      const int y = static_cast<int>(row % n), z = static_cast<int>(row / n);
-      for (int x = 0; x < n; ++x) {
+    const int C = S_.C;
+    const Index3 n = S_.d, nc = coarse.d;
+    auto cw = [&](int c, int d) { return o_.periodic ? ((c % nc[d]) + nc[d]) % nc[d] : std::clamp(c, 0, nc[d] - 1); };
+    parallelFor(static_cast<std::int64_t>(n[1]) * n[2], [&](std::int64_t row) {
+      const int y = static_cast<int>(row % n[1]), z = static_cast<int>(row / n[1]);
+      for (int x = 0; x < n[0]; ++x) {
         const std::size_t lv = lin(x, y, z);
         if (!S_.active.empty() && !S_.active[lv]) continue;
         const double p[3] = {(x + 0.5) / 2 - 0.5, (y + 0.5) / 2 - 0.5, (z + 0.5) / 2 - 0.5};
@@ -960,8 +1239,8 @@ class Engine {
         for (int ch = 0; ch < C; ++ch) dst[ch] = 0;
         for (int k = 0; k < 8; ++k) {
           double w = ((k & 1) ? f[0] : 1 - f[0]) * ((k & 2) ? f[1] : 1 - f[1]) * ((k & 4) ? f[2] : 1 - f[2]);
-          const int cx = cw(i0[0] + (k & 1)), cy = cw(i0[1] + ((k >> 1) & 1)), cz = cw(i0[2] + ((k >> 2) & 1));
-          const float* src = &coarse.val[((static_cast<std::size_t>(cz) * nc + cy) * nc + cx) * C];
+          const int cx = cw(i0[0] + (k & 1), 0), cy = cw(i0[1] + ((k >> 1) & 1), 1), cz = cw(i0[2] + ((k >> 2) & 1), 2);
+          const float* src = &coarse.val[((static_cast<std::size_t>(cz) * nc[1] + cy) * nc[0] + cx) * C];
           for (int ch = 0; ch < C; ++ch) dst[ch] += static_cast<float>(w * src[ch]);
         }
       }
@@ -971,14 +1250,14 @@ class Engine {
   // Coherent upsampling of the coarser level's matches (anchor 2p + 2 delta): they seed
   // the k-coherence candidates of the first search.
   void upsampleMatches(const LevelState& coarse, const std::array<const ExemplarLevel*, 3>& coarseEx) {
-    const int nc = coarse.n;
+    const Index3 nc = coarse.d;
     for (int a = 0; a < 3; ++a) {
-      S_.match[a].assign(o_.axes[a] ? slotsPerAxis() : 0, -1);
+      S_.match[a].assign(o_.axes[a] ? slotsPerAxis(a) : 0, -1);
       S_.dist2[a].assign(S_.match[a].size(), 0.f);
       if (!o_.axes[a]) continue;
       const ExemplarLevel& E = ex(a);
       const ExemplarLevel& Ec = *coarseEx[a];
-      const int p = kPlane[a][0], q = kPlane[a][1], h2c = (nc + st() - 1) / st();
+      const int p = kPlane[a][0], q = kPlane[a][1], hpc = (nc[p] + st() - 1) / st(), hqc = (nc[q] + st() - 1) / st();
       const int nA = static_cast<int>(E.anchorPixel.size());
       const int loX = E.anchorX(0), loY = E.anchorY(0), hiX = E.anchorX(nA - 1), hiY = E.anchorY(nA - 1);
       parallelFor(static_cast<std::int64_t>(S_.match[a].size()), [&](std::int64_t s) {
@@ -990,13 +1269,13 @@ class Engine {
         pc[p] = cc[p] / st() * st();
         pc[q] = cc[q] / st() * st();
         if (!o_.periodic) {  // bounded coarse centres live in [h, nc - taps + h]
-          const int lo = (half() + st() - 1) / st() * st(), hi = (nc - o_.taps + half()) / st() * st();
-          pc[p] = std::clamp(pc[p], lo, hi);
-          pc[q] = std::clamp(pc[q], lo, hi);
+          const int lo = (half() + st() - 1) / st() * st();
+          pc[p] = std::clamp(pc[p], lo, (nc[p] - o_.taps + half()) / st() * st());
+          pc[q] = std::clamp(pc[q], lo, (nc[q] - o_.taps + half()) / st() * st());
         }
         dp = cc[p] - pc[p];
         dq = cc[q] - pc[q];
-        int cs = (pc[a] * h2c + pc[q] / st()) * h2c + pc[p] / st();
+        int cs = (pc[a] * hqc + pc[q] / st()) * hpc + pc[p] / st();
         int m = coarse.match[a][cs];
         int id;
         if (m >= 0) {
@@ -1048,7 +1327,7 @@ SynthResult Engine::run() {
     Stopwatch lsw;
     LevelState st;
     st.shift = L - 1 - level_;
-    st.n = o_.size >> st.shift;
+    for (int d = 0; d < 3; ++d) st.d[d] = o_.solidDims()[d] >> st.shift;
     st.C = C_;
     st.colourC = colourC_;
     S_ = std::move(st);
@@ -1094,11 +1373,10 @@ SynthResult Engine::run() {
   }
   computeCoverage();
   // Output.
-  const int n = S_.n;
   Grid grid;
-  grid.size = {n, n, n};
+  grid.size = S_.d;
   result_.channels = colourC_;
-  const std::size_t V = static_cast<std::size_t>(n) * n * n;
+  const std::size_t V = voxelCount();
   auto outside = [&](std::size_t v) { return g_.mask && !g_.mask->data[v]; };
   auto q8 = [](float x) { return static_cast<std::uint8_t>(std::clamp(std::lround(x), 0L, 255L)); };
   if (colourC_ == 1) {

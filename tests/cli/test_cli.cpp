@@ -1,18 +1,20 @@
 // The anatex command line (build/bin/anatex), driven as a user drives it: through the
 // shell, with its exit status and stderr captured. Covers --help, `phantom`, `coords`,
 // the bad inputs of issue 2 (one "anatex: error:" line naming the file or flag, a non-zero
-// exit and no new files in --out), determinism across runs and thread counts, and the
-// TotalSegmentator example from ../shared/data.
+// exit and no new files in --out), determinism across runs and thread counts, `metrics`
+// on guided textures (issue 4), and the TotalSegmentator example from ../shared/data.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <map>
 #include <set>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -20,7 +22,9 @@
 #include "anatex/core/grid.h"
 #include "anatex/io/image_io.h"
 #include "anatex/io/report.h"
+#include "anatex/io/png_io.h"
 #include "anatex/medial/mrep_io.h"
+#include "anatex/synth/exemplars.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -104,6 +108,16 @@ class Cli : public ::testing::Test {
     return dir_ / name;
   }
 
+  // The scm phantom at 1.5 mm in dir_/p (about 4600 voxels with coordinates, 3 regions
+  // along u: the tendons at both ends and the muscle between), its coordinates in dir_/c.
+  void guidedCoords() {
+    Result r = anatex({"phantom", "scm", "--out", "p", "--spacing", "1.5", "--quiet"});
+    ASSERT_EQ(r.rc, 0) << r.describe();
+    r = anatex({"coords", "--mrep", "p/model.mrep.json", "--reference", "p/ct.nii.gz", "--out", "c", "--quiet",
+                "--no-streamlines"});
+    ASSERT_EQ(r.rc, 0) << r.describe();
+  }
+
   // An --out folder that already holds one old file.
   fs::path preparedOut(const std::string& name = "out") {
     const fs::path out = dir_ / name;
@@ -179,6 +193,15 @@ TEST_F(Cli, SubcommandHelpListsTheCommonOptions) {
     for (const char* opt : {"--out", "--seed", "--threads", "--quiet"})
       EXPECT_NE(all.find(opt), std::string::npos) << c << " --help does not list " << opt;
   }
+}
+
+TEST_F(Cli, MetricsHelpListsTheGuidedFlags) {
+  const Result r = anatex({"metrics", "--help"});
+  EXPECT_EQ(r.rc, 0) << r.describe();
+  const std::string all = r.out + r.err;
+  for (const char* opt : {"--out", "--seed", "--volume", "--exemplar", "--mask", "--frame", "--coords", "--material",
+                          "--region-exemplar", "--volume-b", "--coords-b"})
+    EXPECT_NE(all.find(opt), std::string::npos) << "metrics --help does not list " << opt;
 }
 
 TEST_F(Cli, NoSubcommandFails) {
@@ -551,6 +574,156 @@ TEST_F(Cli, RasMRepGivesTheSameCoordinatesAsItsLpsTwin) {
     both += label[n] != 0 && mask[n] != 0;
   }
   EXPECT_GT(double(both), 0.9 * double(inLabel));
+}
+
+// ------------------------------------------------------------------ metrics of guided textures
+
+// Generated exemplars (synth/exemplars.h) and flat colours, written as PNG into dir.
+void writeGuidedExemplars(const fs::path& dir) {
+  anatex::writePng(dir / "stripes.png", anatex::synth::stripeExemplar(64, 4, {200, 90, 80}, 1));
+  anatex::Image2D blue(32, 32, 3, 40), white(32, 32, 3, 235);
+  for (int y = 0; y < 32; ++y)
+    for (int x = 0; x < 32; ++x) blue.at(x, y, 2) = 210;
+  anatex::writePng(dir / "blue.png", blue);
+  anatex::writePng(dir / "white.png", white);
+}
+
+// Issue 4: `anatex metrics --coords` on textures written by `anatex synth --coords`.
+// Measured (scm at 1.5 mm, stripes of period 4 px, seeds 1-3; 1002 voxels in the eroded
+// mask): orientation median 7.9-11.5 degrees with --orient full, 86-88 with none;
+// correspondence of two seeds of the full texture -0.015..0.015, of a texture with itself 1.
+TEST_F(Cli, MetricsOfGuidedTexturesReportOrientationRegionsAndCorrespondence) {
+  guidedCoords();
+  writeGuidedExemplars(dir_);
+  for (const auto& [orient, seed, out] : {std::tuple{"full", "1", "a"}, std::tuple{"full", "2", "b"},
+                                          std::tuple{"none", "1", "n"}}) {
+    const Result r = anatex({"synth", "--coords", "c", "--exemplar", "stripes.png", "--orient", orient, "--seed", seed,
+                             "--out", out, "--quiet"});
+    ASSERT_EQ(r.rc, 0) << r.describe();
+  }
+  const std::vector<std::string> fast = {"--samples", "300", "--exemplar-samples", "300", "--spacings", "1", "--quiet"};
+  auto metrics = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), "metrics");
+    args.insert(args.end(), fast.begin(), fast.end());
+    const Result r = anatex(args);
+    EXPECT_EQ(r.rc, 0) << r.describe();
+    const std::string out = *(std::find(args.begin(), args.end(), "--out") + 1);
+    return fs::exists(dir_ / out / "report.json") ? readReport(dir_ / out / "report.json") : json::object();
+  };
+
+  // Orientation, the exemplar figures over the mask, the regions and self-correspondence.
+  const json ma = metrics({"--volume", "a/texture.nii.gz", "--coords", "c", "--exemplar", "stripes.png",
+                           "--region-exemplar", "blue.png", "--region-exemplar", "stripes.png", "--region-exemplar",
+                           "white.png", "--volume-b", "a/texture.nii.gz", "--coords-b", "c", "--out", "ma"});
+  expectWellFormedReport(ma, "metrics", 1);
+  const json& F = ma["figures"];
+  ASSERT_TRUE(F.contains("orientation")) << F.dump();
+  for (const char* k : {"median_deg", "p25_deg", "p75_deg", "voxels"}) EXPECT_TRUE(F["orientation"].contains(k)) << k;
+  const double full = F["orientation"]["median_deg"].get<double>();
+  EXPECT_GT(F["orientation"]["voxels"].get<int>(), 500);
+  EXPECT_LE(F["orientation"]["p25_deg"].get<double>(), full);
+  EXPECT_LE(full, F["orientation"]["p75_deg"].get<double>());
+  EXPECT_LT(full, 20.0);
+  // With --exemplar also the figures of synth/metrics.h, over the coordinates' mask and frames.
+  for (const char* k : {"energy", "histogram", "completeness", "spectrum", "coverage"})
+    EXPECT_TRUE(F.contains(k)) << k << " missing: " << F.dump();
+  EXPECT_EQ(ma["parameters"].value("mask", ""), (fs::path("c") / "mask.nii.gz").string());
+  EXPECT_EQ(ma["parameters"].value("frame", ""), "c");
+  ASSERT_TRUE(F.contains("regions") && F["regions"].is_array()) << F.dump();
+  ASSERT_EQ(F["regions"].size(), 3u) << F["regions"].dump();
+  const auto regions = anatex::readImage<std::uint8_t>(dir_ / "c" / "regions.nii.gz");
+  for (int r = 1; r <= 3; ++r) {
+    const json& e = F["regions"][r - 1];
+    EXPECT_EQ(e.value("region", 0), r);
+    const double f = e.value("fidelity", -1.0);
+    EXPECT_GE(f, 0.0);
+    EXPECT_LE(f, 1.0);
+    EXPECT_EQ(e.value("voxels", std::size_t(0)),
+              static_cast<std::size_t>(std::count(regions.data.begin(), regions.data.end(), r)));
+    EXPECT_GT(e.value("voxels", 0), 100);
+  }
+  // The texture is drawn from the stripes everywhere: the muscle region (2, given the
+  // stripes) matches, the tendons (given blue and white) do not.
+  EXPECT_GT(F["regions"][1]["fidelity"].get<double>(), 0.9);
+  EXPECT_LT(F["regions"][0]["fidelity"].get<double>(), 0.1);
+  EXPECT_LT(F["regions"][2]["fidelity"].get<double>(), 0.1);
+  ASSERT_TRUE(F.contains("correspondence")) << F.dump();
+  EXPECT_NEAR(F["correspondence"].get<double>(), 1.0, 1e-6);
+
+  // --orient none: the fibres do not follow du. No exemplar: only the guided figures.
+  const json mn = metrics({"--volume", "n/texture.nii.gz", "--coords", "c", "--out", "mn"});
+  ASSERT_TRUE(mn.contains("figures") && mn["figures"].contains("orientation")) << mn.dump();
+  const double none = mn["figures"]["orientation"]["median_deg"].get<double>();
+  EXPECT_GT(none, 45.0);
+  EXPECT_LT(full, none - 30.0);
+  EXPECT_FALSE(mn["figures"].contains("energy"));
+  EXPECT_FALSE(mn["figures"].contains("correspondence"));
+  EXPECT_FALSE(mn["figures"].contains("regions"));
+
+  // Two instances of the model with independent seeds: about 0.
+  const json mab = metrics({"--volume", "a/texture.nii.gz", "--coords", "c", "--volume-b", "b/texture.nii.gz",
+                            "--coords-b", "c", "--out", "mab"});
+  ASSERT_TRUE(mab.contains("figures") && mab["figures"].contains("correspondence")) << mab.dump();
+  EXPECT_LT(std::abs(mab["figures"]["correspondence"].get<double>()), 0.2);
+
+  // --material gives the same region exemplars as the three --region-exemplar: the same figure.
+  writeText(dir_ / "mat.json", R"({"regions": [{"name": "tendon", "exemplar": "blue.png"},
+                                               {"name": "muscle", "exemplar": "stripes.png"},
+                                               {"exemplar": "white.png"}]})");
+  const json mm = metrics({"--volume", "a/texture.nii.gz", "--coords", "c", "--material", "mat.json", "--out", "mm"});
+  ASSERT_TRUE(mm.contains("figures") && mm["figures"].contains("regions")) << mm.dump();
+  ASSERT_EQ(mm["figures"]["regions"].size(), 3u);
+  EXPECT_EQ(mm["figures"]["regions"][0].value("name", ""), "tendon");
+  EXPECT_EQ(mm["figures"]["regions"][1].value("name", ""), "muscle");
+  for (int r = 0; r < 3; ++r)
+    EXPECT_DOUBLE_EQ(mm["figures"]["regions"][r]["fidelity"].get<double>(), F["regions"][r]["fidelity"].get<double>());
+  std::printf("[ measured ] orientation median full %.2f, none %.2f deg (%d voxels); correspondence a-b %.3f; "
+              "region fidelity %.3f %.3f %.3f\n",
+              full, none, F["orientation"]["voxels"].get<int>(), mab["figures"]["correspondence"].get<double>(),
+              F["regions"][0]["fidelity"].get<double>(), F["regions"][1]["fidelity"].get<double>(),
+              F["regions"][2]["fidelity"].get<double>());
+}
+
+TEST_F(Cli, MetricsOfGuidedTexturesBadInputsFailCleanly) {
+  guidedCoords();
+  writeGuidedExemplars(dir_);
+  // A texture stand-in on the coordinates' grid (the phantom's label), and one on another grid.
+  ASSERT_EQ(anatex({"phantom", "scm", "--out", "q", "--spacing", "2", "--quiet"}).rc, 0);
+  const fs::path out = preparedOut();
+  auto copyWithout = [&](const std::string& name, const char* missing) {
+    fs::create_directories(dir_ / name);
+    for (const auto& e : fs::directory_iterator(dir_ / "c"))
+      if (e.path().filename() != missing) fs::copy_file(e.path(), dir_ / name / e.path().filename());
+  };
+  copyWithout("nox2u", "x2u.nii.gz");
+  copyWithout("noregions", "regions.nii.gz");
+  const std::vector<std::string> m = {"metrics", "--out", "out", "--volume"};
+  auto with = [&](std::vector<std::string> rest) {
+    std::vector<std::string> args = m;
+    args.insert(args.end(), rest.begin(), rest.end());
+    return anatex(args);
+  };
+  expectCleanFailure(with({"p/label.nii.gz", "--coords", "nox2u"}), {"--coords", "nox2u", "x2u.nii.gz"}, out);
+  expectCleanFailure(with({"p/label.nii.gz", "--coords", "no-such-dir"}), {"--coords", "no-such-dir"}, out);
+  expectCleanFailure(with({"q/label.nii.gz", "--coords", "c"}), {"--volume", "--coords", "different grids"}, out);
+  expectCleanFailure(with({"p/label.nii.gz", "--coords", "c", "--volume-b", "q/label.nii.gz", "--coords-b", "c"}),
+                     {"--volume-b", "--coords-b", "different grids"}, out);
+  expectCleanFailure(with({"p/label.nii.gz", "--coords", "c", "--volume-b", "p/label.nii.gz"}),
+                     {"--volume-b", "--coords-b"}, out);
+  expectCleanFailure(with({"p/label.nii.gz", "--coords", "c", "--region-exemplar", "blue.png"}),
+                     {"--region-exemplar", "3 regions"}, out);
+  expectCleanFailure(with({"p/label.nii.gz", "--coords", "noregions", "--region-exemplar", "blue.png"}),
+                     {"--coords", "regions.nii.gz"}, out);
+  expectCleanFailure(with({"p/label.nii.gz", "--coords", "c", "--region-exemplar", "blue.png", "--region-exemplar",
+                           "gone.png", "--region-exemplar", "white.png"}),
+                     {"--region-exemplar", "gone.png"}, out);
+  expectCleanFailure(with({"p/label.nii.gz", "--coords", "c", "--material", "gone.json"}), {"--material", "gone.json"},
+                     out);
+  expectCleanFailure(with({"p/label.nii.gz", "--region-exemplar", "blue.png"}), {"--region-exemplar", "--coords"}, out);
+  expectCleanFailure(with({"gone.nii.gz", "--coords", "c"}), {"--volume", "gone.nii.gz"}, out);
+  // The same inputs, well formed, succeed (the control).
+  const Result ok = with({"p/label.nii.gz", "--coords", "c", "--quiet"});
+  EXPECT_EQ(ok.rc, 0) << ok.describe();
 }
 
 // ------------------------------------------------------------------ shared data

@@ -238,6 +238,60 @@ TEST(LabelCoords, SingleVoxelGetsCoordinates) {
   EXPECT_EQ(r.field.x2u.at(0, 0, 0), kUndefinedCoords);
 }
 
+// ---------------------------------------------------------------- resampling
+
+std::size_t countInside(const MaskVolume& m) {
+  return static_cast<std::size_t>(std::count_if(m.data.begin(), m.data.end(), [](auto v) { return v != 0; }));
+}
+
+TEST(ResampleLabel, RefiningByTwoTilesTheOldCells) {
+  Grid g;
+  g.size = {12, 9, 8};
+  g.spacing = Vec3(3, 3, 3);
+  g.origin = Vec3(10, -20, 5);
+  MaskVolume m(g, 0);
+  for (int k = 2; k < 6; ++k)
+    for (int j = 1; j < 7; ++j)
+      for (int i = 3; i < 10; ++i) m.at(i, j, k) = 7;  // any non-zero value is inside
+  MaskVolume f = resampleLabel(m, 1.5);
+  EXPECT_EQ(f.grid.size, (Index3{24, 18, 16}));
+  EXPECT_EQ(f.grid.spacing, Vec3(1.5, 1.5, 1.5));
+  // the same extent: the first fine centre a quarter of a coarse voxel inside its cell
+  EXPECT_LT((f.grid.origin - (g.origin - Vec3(0.75, 0.75, 0.75))).norm(), 1e-9);
+  // every coarse voxel keeps its 8 fine voxels, but for one at each convex corner
+  EXPECT_EQ(countInside(f), 8 * countInside(m) - 8);
+  for (int k = 0; k < f.grid.size[2]; ++k)
+    for (int j = 0; j < f.grid.size[1]; ++j)
+      for (int i = 0; i < f.grid.size[0]; ++i) {
+        Vec3 c = g.worldToIndex(f.grid.indexToWorld(i, j, k)).array().round();
+        bool coarse = m.at(int(c[0]), int(c[1]), int(c[2])) != 0;
+        bool corner = (i == 6 || i == 19) && (j == 2 || j == 13) && (k == 4 || k == 11);
+        ASSERT_EQ(f.at(i, j, k) != 0, coarse && !corner) << i << " " << j << " " << k;
+      }
+}
+
+TEST(ResampleLabel, AnisotropicToIsotropicAndIdentity) {
+  Grid g;
+  g.size = {10, 8, 5};
+  g.spacing = Vec3(1, 1, 3);
+  g.direction = Eigen::AngleAxisd(0.3, Vec3(0, 0, 1)).toRotationMatrix();
+  MaskVolume m(g, 0);
+  for (int k = 1; k < 4; ++k)
+    for (int j = 2; j < 6; ++j)
+      for (int i = 0; i < 7; ++i) m.at(i, j, k) = 1;  // touches the grid's x = 0 edge
+  MaskVolume f = resampleLabel(m, 1.0);
+  EXPECT_EQ(f.grid.size, (Index3{10, 8, 15}));
+  EXPECT_TRUE(f.grid.direction.isApprox(g.direction));
+  // only z is refined (by 3, centres at -1/3, 0, +1/3 of a coarse voxel): no corner loss
+  EXPECT_EQ(countInside(f), 3 * countInside(m));
+  EXPECT_LT((f.grid.indexToWorld(0, 0, 1) - g.indexToWorld(0, 0, 0)).norm(), 1e-9);
+  EXPECT_EQ(f.at(0, 4, 7), 1);  // still cut by the grid's edge
+  MaskVolume identity = resampleLabel(f, 1.0);  // at its own spacing: unchanged
+  EXPECT_TRUE(sameGrid(identity.grid, f.grid));
+  EXPECT_EQ(identity.data, f.data);
+  testutil::expectError([&] { resampleLabel(m, 0.0); }, "spacing");
+}
+
 // ---------------------------------------------------------------- analytic shapes
 
 // A box 80 x 30 x 12 mm, x the long axis, y the second, z the thin one; optionally on an
@@ -460,7 +514,7 @@ TEST(LabelCoords, ProgressCanCancel) {
 
 // ---------------------------------------------------------------- TotalSegmentator
 
-const char* kSeg = ANATEX_SOURCE_DIR "/../shared/data/totalsegmentator/example_seg.nii.gz";
+const std::filesystem::path kSeg = testutil::sharedData("totalsegmentator/example_seg.nii.gz");
 
 struct RealCase {
   int label;
@@ -471,10 +525,10 @@ struct RealCase {
 class TotalSegmentator : public ::testing::TestWithParam<RealCase> {};
 
 TEST_P(TotalSegmentator, DoneWhenCriteria) {
-  if (!std::filesystem::exists(kSeg)) GTEST_SKIP() << "missing " << kSeg;
+  if (kSeg.empty()) GTEST_SKIP() << "../shared/data/totalsegmentator/example_seg.nii.gz is absent";
   static const Volume<std::int32_t> labels = readImage<std::int32_t>(kSeg);
   const RealCase c = GetParam();
-  MaskVolume m = selectLabel(labels, c.label, kSeg);
+  MaskVolume m = selectLabel(labels, c.label, kSeg.string());
   LabelCoordsResult r = labelMapCoordinates(m);
   const double along = medianFrameAlongAxis(r.field, r.axis[0]);
   const double alongRaw = medianAlongAxis(r.field, r.axis[0]);

@@ -75,6 +75,23 @@ namespace anatex {
 // has that value; source names the file (or other origin) in the message.
 MaskVolume selectLabel(const Volume<std::int32_t>& labels, int value, const std::string& source);
 
+// The mask resampled to isotropic voxels of `spacingMm` (finer or coarser) over the same
+// world region: the new grid has the old one's direction, and its voxels tile the old
+// grid's extent (the union of the old voxels' cells, size * spacing per axis), each axis
+// holding round(size * spacing / spacingMm) voxels (at least 1), centred on that extent.
+// A new voxel is inside when the trilinear interpolation of the 0/1 mask at its centre
+// is >= 0.5 (any non-zero value counts as 1; beyond the outermost old centres the edge
+// voxels are repeated, so a mask cut by the grid's edge stays cut there). With an
+// integer refinement factor the old cells are tiled exactly and the volume is kept up to
+// the smoothing of the boundary: the trilinear level set rounds convex corners (refining
+// a box by 2 drops one fine voxel at each of its 8 corners; an isolated voxel vanishes).
+// Coarsening can lose thin parts.
+// Use: label-map coordinates and guided synthesis on a grid finer than the CT's, where a
+// structure is only a few CT voxels thick (the texture's neighbourhoods then have too
+// little room: see tests/synth/test_guided_real.cpp).
+// Throws anatex::Error when spacingMm is not > 0 or the result would exceed 2^31 voxels.
+MaskVolume resampleLabel(const MaskVolume& mask, double spacingMm);
+
 struct LabelCoordsOptions {
   // u end caps: voxels within capFraction * (extent along the principal axis) of either
   // end, and at least one voxel deep. In (0, 0.5).

@@ -34,6 +34,10 @@ struct PhantomOptions {
   double spacing = 1.0;             // mm, isotropic
   double margin = 10.0;             // mm around the structure
   std::uint64_t seed = 1;
+  // scm only, for instances of one model with different shapes: the arc's curvature and
+  // the belly's width and thickness relative to the default phantom (1, 1).
+  double bend = 1.0;
+  double belly = 1.0;
   void validate() const;            // errors name the shape argument, --axes, --spacing, --margin
 };
 

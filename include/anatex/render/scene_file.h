@@ -27,25 +27,29 @@
 
 #include "anatex/coords/regions.h"
 #include "anatex/core/types.h"
+#include "anatex/io/json_fields.h"
 #include "anatex/render/scene.h"
+#include "anatex/synth/material.h"
 
 namespace anatex {
 
-// An exemplar: an image file, or a generated one ("generated:stripes", "generated:blobs").
-struct SceneExemplar {
-  std::string text;             // as written in the scene
-  std::filesystem::path path;   // resolved image path (empty for generated ones)
-  std::string generated;        // "stripes" or "blobs" (empty for files)
-};
+// An exemplar: an image file, or a generated one ("generated:stripes", "generated:blobs");
+// the syntax material files share (io/json_fields.h).
+using SceneExemplar = ExemplarSpec;
 
 struct SceneMaterial {
-  SceneExemplar exemplar;                       // "exemplar" (required)
+  SceneExemplar exemplar;                       // "exemplar" (required unless regions.exemplars)
   std::optional<SceneExemplar> exemplarAcross;  // "exemplar_across"
   RGB8 colour{200, 110, 100};                   // "colour": tint of generated exemplars
   double period = 8;                            // "period": px, of generated exemplars
   std::string orient = "full";                  // "orient": "full", "du" or "none"
   bool colourTransfer = true;                   // "colour_transfer"
   std::optional<RegionOptions> regions;         // "regions": {"axis", "thresholds", "transition_width"}
+  // "regions": {"exemplars": [...], "exemplars_across": [...]}: one exemplar per region,
+  // region 1 first (synth/material.h RegionExemplar: a string, or an object with
+  // "exemplar", "colour", "period"; generated ones default to this material's colour and
+  // period); empty: the structure has one exemplar for all regions.
+  std::vector<synth::RegionExemplar> regionExemplars;
 };
 
 struct SceneStructure {

@@ -4,7 +4,7 @@
 //
 // In place: the solid is synthesised on the coordinates' own grid (world space), only
 // over the structure's mask plus the margin its neighbourhoods need: the mask's bounding
-// box (+ taps/2) is cut out and padded to the engine's cube, the engine synthesises only
+// box (+ taps/2) is cut out and rounded up to the engine's box, the engine synthesises only
 // the mask voxels (Guidance::mask), and the result is copied back; voxels outside the
 // mask are black.
 //
@@ -19,8 +19,9 @@
 //          itself jumps there, which breaks neighbourhoods that straddle the sheet.)
 // In both rotated modes the engine's margin around the mask takes the frame of the
 // nearest mask voxel, so neighbourhoods at the boundary see the structure's orientation.
-// (The paper's third comparison, Chen et al. 2009's per-slice 2-D rotation, needs a
-// different rotation per slice and is not offered by the engine yet.)
+//   project2d: Chen et al. 2009's per-slice 2-D rotation: each axis-aligned slice turns
+//          in its own plane so that its columns follow du's projection onto it
+//          (Guidance::projectedDirection); the slices' normals stay the grid axes.
 // Exemplar mapping under R_w: the slice orthogonal to du (the cross-section, spanned by
 // dv and dtau) uses `across`; the two slices containing du use `along`, with the
 // exemplar's columns (image x) running along du. So an exemplar whose fibres run along
@@ -43,8 +44,19 @@
 
 namespace anatex::synth {
 
-enum class Orient { None, Du, Full };
-Orient parseOrient(const std::string& s);  // "none", "du", "full"; error names --orient
+enum class Orient { None, Project2d, Du, Full };
+// Initialisation: random (Kopf 2007), or in model coordinates (consistency across
+// instances of one model, section 5.2): the exemplar starts mapped onto the structure by
+// (u, v, h) with h = tau (dtau . n3), the height above the medial sheet along the full
+// frame's third axis n3 = du x e_v (continuous through the sheet, unlike tau); slices
+// orthogonal to du start at (v, h), the along slices at (u, h) and (u, v); see
+// Guidance::modelCoords. The seed shifts the map, so different seeds stay independent.
+// With Init::Model the engine runs only its finest level (the map carries the large-scale
+// structure; coarse levels of the blurred exemplar lose its phase), with
+// max(4, last level's iterations + 1) iterations.
+enum class Init { Random, Model };
+Init parseInit(const std::string& s);  // "random", "model"; error names --init
+Orient parseOrient(const std::string& s);  // "none", "project2d", "du", "full"; error names --orient
 std::string toString(Orient o);
 
 struct GuidedMaterial {
@@ -58,13 +70,21 @@ struct GuidedOptions {
   SynthOptions synth;      // the engine's options; `size` is set by the driver
   Orient orient = Orient::Full;
   bool colourTransfer = true;
+  Init init = Init::Random;
+  // Exemplar pixels per unit of (u, v, h) for Init::Model; default: each coordinate's
+  // median voxels per unit over the mask, so the map is not stretched on average. Give
+  // another instance's figures (GuidedResult::modelScale) to make two instances correspond.
+  std::optional<std::array<float, 3>> modelScale;
+  float modelPreference = 0.8f;  // see Guidance::modelPreference
   void validate() const;
 };
 
 struct GuidedResult {
   Volume<RGB8> texture;  // on the coordinates' grid, black outside the mask
   SynthResult engine;    // the engine's record (energies, coverage, stages)
-  int cube = 0;          // the engine cube's edge
+  Index3 box{0, 0, 0};   // the engine's solid (the mask's bounding box + margin, rounded up)
+  int cube = 0;          // the largest of box
+  std::array<float, 3> modelScale{0, 0, 0};  // what Init::Model used (0 with Init::Random)
 };
 
 GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames, const Volume<float>* transition,

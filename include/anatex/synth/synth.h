@@ -87,6 +87,11 @@ struct Guidance {
   // Per-voxel neighbourhood frame (see Mat3f): slice neighbourhoods are sampled along the
   // frame's columns with trilinear interpolation, in the search and in the optimisation.
   const Volume<Mat3f>* frames = nullptr;
+  // Instead of frames: a per-voxel direction (voxel index space; e.g. du) for Chen et al.
+  // 2009's per-slice 2-D rotation ("project2d"): each slice keeps its axis-aligned normal
+  // and turns in its own plane so that its neighbourhood's columns (exemplar x) run along
+  // the direction's projection onto the slice.
+  const Volume<Vec3f>* projectedDirection = nullptr;
   // Synthesise only these voxels (non-zero); the solver also updates a margin of
   // taps/2 voxels around them so that their neighbourhoods are synthesised too. Voxels
   // outside mask + margin keep the initial random values; the output is 0 there.
@@ -96,6 +101,23 @@ struct Guidance {
   // exemplar's `transition` image. Needs Exemplar::transition on every used exemplar.
   const Volume<float>* transitionValue = nullptr;
   float transitionThreshold = 0.1f;
+  // Initialisation in model coordinates (Kabul et al. 2010 section 5.2, consistency across
+  // instances): per voxel of the solid, model coordinates (for the guided stage u, v, tau)
+  // and `modelScale`, exemplar pixels (finest level) per unit of each coordinate. Then
+  //  - the coarsest level's starting matches put the exemplar on the structure like a
+  //    texture map: the centre of a slice orthogonal to axis a starts at exemplar pixel
+  //    (coord[modelAxes[a][0]] * scale, coord[modelAxes[a][1]] * scale) (wrapped), and the
+  //    starting values are the slice-z exemplar mapped the same way;
+  //  - the random candidates of the search are keyed on the model-coordinate cell of the
+  //    centre (one cell per coarse voxel) instead of its voxel index.
+  // So two structures of one model (the same parameterisation) start from the same texture
+  // at the same (u, v, tau) and keep it where their shapes agree.
+  const Volume<Vec3f>* modelCoords = nullptr;
+  std::array<float, 3> modelScale{32.f, 32.f, 32.f};
+  std::array<std::array<int, 2>, 3> modelAxes{{{1, 2}, {0, 2}, {0, 1}}};
+  // Every search also considers the model-mapped anchor, its squared distance multiplied
+  // by this (< 1: the map wins where it is nearly as good as the best candidate).
+  float modelPreference = 0.8f;
   // A general predicate, applied after the transition test: (voxel linear index, axis,
   // exemplar pixel x, y at the finest level, scaled for coarser levels) -> allowed.
   std::function<bool(std::size_t voxel, int axis, int x, int y)> candidateAllowed;
@@ -103,6 +125,10 @@ struct Guidance {
 
 struct SynthOptions {
   int size = 64;            // --size: solid edge length in voxels (cube); multiple of 2^levels
+  // A box instead of the cube (x, y, z voxels, each a multiple of 2^levels); {0,0,0}:
+  // size^3. The guided stage synthesises the structure's bounding box this way.
+  std::array<int, 3> dims{0, 0, 0};
+  Index3 solidDims() const { return (dims[0] || dims[1] || dims[2]) ? Index3(dims) : Index3{size, size, size}; }
   bool periodic = false;    // --periodic: toroidal (tileable) domain; else bounded
   std::uint64_t seed = 1;   // --seed
   int levels = 3;           // --levels: pyramid levels, coarse to fine
@@ -145,7 +171,8 @@ struct SynthOptions {
 // sqrt(||s - e||^2 / (N^2 C)) (8-bit units, all channels incl. the feature), measured on
 // the matches found by that iteration's search, before its optimisation.
 struct IterationRecord {
-  int level = 0, iteration = 0, size = 0;
+  int level = 0, iteration = 0, size = 0;  // size: the level's x dimension
+  Index3 dims{0, 0, 0};                    // the level's dimensions
   double energy = 0;          // as above
   double kopfEnergy = 0;      // mean ||s - e||^r per centre (Kopf eq. 1 / #terms)
   double seconds = 0;          // the whole iteration
