@@ -32,6 +32,7 @@
 #include <fstream>
 #include <memory>
 
+#include "anatex/coords/label_coords.h"
 #include "anatex/coords/model_coordinates.h"
 #include "anatex/core/error.h"
 #include "anatex/io/image_io.h"
@@ -102,7 +103,7 @@ std::string cacheKey(const Scene& scene, std::size_t s, std::uint64_t seed, doub
   }
   k["seed"] = seed + s;
   k["synth"] = {scene.exemplarSize, scene.levels};
-  k["grid"] = {scene.marginMm, S.isLabel() ? 0.0 : spacing};
+  k["grid"] = {scene.marginMm, S.isLabel() ? S.labelSpacingMm : spacing};
   return fmt::format("{:016x}", fnv1a(k.dump()));
 }
 
@@ -205,7 +206,8 @@ void runScene(const RunArgs& a) {
     if (S.isLabel()) {
       R->coords = report.stage(S.name + ": coordinates", [&] {
         const Volume<std::int32_t> labels = readImage<std::int32_t>(S.label);
-        const MaskVolume mask = cropLabel(labels, S.value, scene.marginMm, S.labelText);
+        MaskVolume mask = cropLabel(labels, S.value, scene.marginMm, S.labelText);
+        if (S.labelSpacingMm > 0) mask = resampleLabel(mask, S.labelSpacingMm);
         return coordinatesFromLabel(mask, co, progress);
       });
     } else {

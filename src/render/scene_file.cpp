@@ -319,7 +319,7 @@ Scene parseScene(const json& j, const fs::path& file) {
   for (std::size_t i = 0; i < st.size(); ++i) {
     const std::string f = fmt::format("structures[{}]", i);
     const json& e = st[i];
-    expectObject(c, e, f, {"name", "mrep", "label", "value", "material"});
+    expectObject(c, e, f, {"name", "mrep", "label", "value", "spacing_mm", "material"});
     SceneStructure S;
     if (!e.contains("name")) c.bad(f + ".name", "missing");
     S.name = getString(c, e["name"], f + ".name");
@@ -338,7 +338,12 @@ Scene parseScene(const json& j, const fs::path& file) {
       S.label = resolve(s.dir, S.labelText);
       if (!e.contains("value")) c.bad(f + ".value", "missing (the label value, an integer)");
       S.value = getInt(c, e["value"], f + ".value");
+      if (e.contains("spacing_mm")) {
+        S.labelSpacingMm = getNumber(c, e["spacing_mm"], f + ".spacing_mm");
+        if (!(S.labelSpacingMm >= 0.25 && S.labelSpacingMm <= 8)) c.bad(f + ".spacing_mm", "must be in [0.25, 8]");
+      }
     }
+    if (hasM && e.contains("spacing_mm")) c.bad(f + ".spacing_mm", "only with \"label\" (m-reps use the scene's spacing_mm)");
     if (!e.contains("material")) c.bad(f + ".material", "missing");
     S.material = parseMaterial(c, e["material"], f + ".material", s.dir);
     s.structures.push_back(std::move(S));

@@ -57,6 +57,9 @@ struct SceneStructure {
   std::filesystem::path mrep;       // "mrep" (resolved), or
   std::filesystem::path label;      // "label" (resolved) with
   int value = 0;                    // "value"
+  double labelSpacingMm = 0;        // "spacing_mm" (label only): resample the label to this
+                                    //   isotropic voxel size first (coords/label_coords.h
+                                    //   resampleLabel); 0 keeps the label map's voxels
   std::string mrepText, labelText;  // as written
   SceneMaterial material;
   bool isLabel() const { return !label.empty(); }
