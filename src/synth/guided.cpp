@@ -125,10 +125,11 @@ GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames
   // The continuous full frame [du, e_v, du x e_v] of a mask voxel. dtau points away from
   // the medial sheet on both of its sides, and at the crest it turns into the sheet's
   // plane, so [du dv dtau] jumps by 180 degrees across the sheet and by 90 at the rim.
-  // Neighbourhoods need one continuous frame: the second axis is the frames' smoothed dv
-  // with the sign of +grad v (v is continuous through the whole object; dv = -grad v on
-  // side 1), made orthogonal to du; the third is du x that. Where that vanishes, the raw
-  // grad v is used.
+  // Neighbourhoods need one continuous frame: the second axis is grad v (v is continuous
+  // through the whole object) made orthogonal to du; the third is du x that. Where that
+  // vanishes, the frames' dv is used. (The frames' smoothed dv, sign-corrected to +grad v,
+  // measured no better on the scm phantom and worse on the 3 mm autochthon, where it
+  // follows grad tau at the cross-section's edges.)
   auto fullFrame = [&](std::size_t n) {
     auto [i, j, k] = g.unlinear(n);
     Vec3 du = toVec3(frames.du[n]);
@@ -143,10 +144,11 @@ GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames
       gi[d] = (hp && hm) ? 0.5 * (vp - vm) : (vp - vm);
     }
     Vec3 gv = toIndex.transpose() * gi;  // d v / d world (raw, unsmoothed)
-    Vec3 dv = toVec3(frames.dv[n]);
-    if (dv.dot(gv) < 0) dv = -dv;
-    dv -= dv.dot(du) * du;
-    if (dv.norm() < 1e-9) dv = gv - gv.dot(du) * du;
+    Vec3 dv = gv - gv.dot(du) * du;
+    if (dv.norm() < 1e-9) {
+      dv = toVec3(frames.dv[n]);
+      dv -= dv.dot(du) * du;
+    }
     if (dv.norm() < 1e-12) dv = du.unitOrthogonal();
     dv.normalize();
     Mat3 F;
