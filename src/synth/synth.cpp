@@ -464,6 +464,13 @@ class Engine {
     return true;
   }
   bool restricted() const { return g_.transitionValue || g_.candidateAllowed; }
+  // Eq. 2 in the optimisation (Kabul et al. 2010 apply it per voxel): an exemplar pixel
+  // may give its value to a voxel with transition value st only if |st - e_t(px)| is
+  // below the threshold, so region borders do not bleed by the neighbourhood's reach.
+  bool pixelAllowed(const ExemplarLevel& E, float st, std::size_t px) const {
+    if (!g_.transitionValue || E.transition.empty()) return true;
+    return std::abs(st - E.transition[px]) < g_.transitionThreshold;
+  }
 
   // ---------------------------------------------------------------- search
   void search(int iteration, bool useAnn) {
@@ -763,6 +770,7 @@ class Engine {
           continue;
         }
         int m = 0;
+        const float stV = g_.transitionValue ? g_.transitionValue->data[finestVoxel(v)] : 0.f;
         // id: (distinct exemplar, pixel) of the proposal, for Solver::Vote.
         auto push = [&](const float* px, float wt, std::int64_t id) {
           if (m >= kMax) return;
@@ -800,6 +808,7 @@ class Engine {
                 if (id < 0) continue;
                 int ex0 = E.anchorX(id) + t - h, ey0 = E.anchorY(id) + b - h;
                 std::size_t px = static_cast<std::size_t>(ey0) * E.image.width + ex0;
+                if (!pixelAllowed(E, stV, px)) continue;
                 float wt = wA[s] * (fac ? (*fac)[px] : 1.f) * fall[t] * fall[b];
                 push(&E.image.v[px * C], wt, (static_cast<std::int64_t>(exOf_[a]) << 40) | static_cast<std::int64_t>(px));
               }
@@ -1004,6 +1013,8 @@ class Engine {
               if (!S_.active.empty() && !S_.active[lv]) continue;
               const double ex = E.anchorX(id) - h + fx, ey = E.anchorY(id) - h + fy;
               const std::size_t pix = static_cast<std::size_t>(std::lround(ey)) * E.image.width + std::lround(ex);
+              if (g_.transitionValue && !pixelAllowed(E, g_.transitionValue->data[finestVoxel(Index3{v[0], v[1], v[2]})], pix))
+                continue;
               float wt = w[a][s] * static_cast<float>(1.0 - std::abs(ln)) * (fac ? (*fac)[pix] : 1.f);
               if (o_.patchFalloff > 0) {
                 const double sg = o_.patchFalloff * N, dp = fx - h + 0.5, dq = fy - h + 0.5;
@@ -1121,6 +1132,7 @@ class Engine {
             px[ch] = static_cast<float>((1 - ay) * ((1 - ax) * E.image.at(x0, y0, ch) + ax * E.image.at(x1, y0, ch)) +
                                         ay * ((1 - ax) * E.image.at(x0, y1, ch) + ax * E.image.at(x1, y1, ch)));
           std::size_t pix = static_cast<std::size_t>(std::lround(ey)) * E.image.width + std::lround(ex);
+          if (g_.transitionValue && !pixelAllowed(E, g_.transitionValue->data[finestVoxel(v)], pix)) continue;
           float wt = w[s] * static_cast<float>(1.0 - std::abs(ln)) * (fac ? (*fac)[pix] : 1.f);
           if (o_.patchFalloff > 0) {
             const double sg = o_.patchFalloff * N, dp = fx - h + 0.5, dq = fy - h + 0.5;
