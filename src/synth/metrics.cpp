@@ -168,6 +168,169 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
     j["histogram"] = h;
   }
 
+  // ---------------------------------------------------------------- gradients and seams
+  // Mean absolute forward difference along each axis, split by the parity of the lower
+  // voxel's coordinate (edges i -> i + 1 with i even / odd), over voxel pairs inside the
+  // mask (wrapping only when periodic). The synthesis centres sit on a lattice of even
+  // coordinates, so its window borders fall on one parity: a solid assembled from
+  // axis-aligned blocks has a parity ratio (odd / even) away from 1, and slices 2k and
+  // 2k + 1 that copy each other give an even-edge difference near 0 along that axis.
+  {
+    const Index3 n = solid.size;
+    nlohmann::json g;
+    for (int d = 0; d < 3; ++d) {
+      double sum[2] = {0, 0};
+      std::size_t cnt[2] = {0, 0}, equal = 0;
+      for (int z = 0; z < n[2]; ++z)
+        for (int y = 0; y < n[1]; ++y)
+          for (int x = 0; x < n[0]; ++x) {
+            Index3 a{x, y, z}, b = a;
+            b[d] += 1;
+            if (b[d] >= n[d]) {
+              if (!o.periodic) continue;
+              b[d] = 0;
+            }
+            const std::size_t la = (static_cast<std::size_t>(a[2]) * n[1] + a[1]) * n[0] + a[0];
+            const std::size_t lb = (static_cast<std::size_t>(b[2]) * n[1] + b[1]) * n[0] + b[0];
+            if (mask && (!mask->data[la] || !mask->data[lb])) continue;
+            double acc = 0;
+            for (int c = 0; c < C; ++c) acc += std::abs(solid.values[la * C + c] - solid.values[lb * C + c]);
+            equal += acc == 0;
+            sum[a[d] & 1] += acc / C;
+            ++cnt[a[d] & 1];
+          }
+      const double even = cnt[0] ? sum[0] / cnt[0] : 0, odd = cnt[1] ? sum[1] / cnt[1] : 0;
+      const double all = cnt[0] + cnt[1] ? (sum[0] + sum[1]) / (cnt[0] + cnt[1]) : 0;
+      const std::string ax(1, "xyz"[d]);
+      g[ax] = {{"mean", all},
+               {"even_edges", even},
+               {"odd_edges", odd},
+               {"parity_ratio", even > 0 ? odd / even : 0.0},
+               {"equal_fraction", cnt[0] + cnt[1] ? double(equal) / (cnt[0] + cnt[1]) : 0.0}};
+    }
+    // The exemplars' own mean absolute difference along columns and rows.
+    double ec = 0, er = 0;
+    std::size_t nc = 0, nr = 0, eqPairs = 0;
+    for (const FloatImage& E : prepared) {
+      // The exemplar as the solid's voxels hold it: rounded to 8 bits.
+      auto q = [&](int x, int y, int c) { return std::round(E.at(x, y, c)); };
+      for (int y = 0; y < E.height; ++y)
+        for (int x = 0; x < E.width; ++x) {
+          double dc = 0, dr = 0;
+          for (int c = 0; c < C; ++c) {
+            if (x + 1 < E.width) dc += std::abs(q(x + 1, y, c) - q(x, y, c));
+            if (y + 1 < E.height) dr += std::abs(q(x, y + 1, c) - q(x, y, c));
+          }
+          ec += dc / C;
+          er += dr / C;
+          if (x + 1 < E.width) eqPairs += dc == 0;
+          if (y + 1 < E.height) eqPairs += dr == 0;
+        }
+      nc += static_cast<std::size_t>(E.width - 1) * E.height;
+      nr += static_cast<std::size_t>(E.width) * (E.height - 1);
+    }
+    g["exemplar_columns"] = nc ? ec / nc : 0.0;
+    g["exemplar_rows"] = nr ? er / nr : 0.0;
+    g["exemplar_equal_fraction"] = nc + nr ? double(eqPairs) / (nc + nr) : 0.0;
+    // Parity figure: the largest |log(odd / even)| over the axes, as a ratio (1 = no
+    // lattice-aligned structure).
+    double worst = 1;
+    for (int d = 0; d < 3; ++d) {
+      double r = g[std::string(1, "xyz"[d])]["parity_ratio"].get<double>();
+      if (r > 0) worst = std::max(worst, std::max(r, 1 / r));
+    }
+    g["parity_worst"] = worst;
+    j["gradient"] = g;
+  }
+
+  // ---------------------------------------------------------------- edge orientation
+  // Blocky seams are axis-aligned edges. Sobel gradients of the channel mean on every
+  // axis slice of the solid (inside the mask; border taps clamped, or wrapped when
+  // periodic) and on the exemplars; among the strong edges (magnitude at least the
+  // exemplars' 80th percentile), the fraction whose direction lies within 11.25 degrees of
+  // a slice axis (0.25 for uniformly distributed directions). At each tap spacing s (the
+  // Sobel taps s apart), so that the borders of large blocks count at s = 2, 4.
+  nlohmann::json edgesAll;
+  for (int sp : o.spacings) {
+    auto aligned = [](double gx, double gy) {
+      double t = std::fmod(std::atan2(std::abs(gy), std::abs(gx)) * 180.0 / M_PI, 90.0);
+      return std::min(t, 90.0 - t) <= 11.25;
+    };
+    std::vector<double> emag;
+    std::vector<std::pair<double, bool>> eedges;
+    for (const FloatImage& E : prepared) {
+      auto gray = [&](int x, int y) {
+        x = std::clamp(x, 0, E.width - 1);
+        y = std::clamp(y, 0, E.height - 1);
+        double v = 0;
+        for (int c = 0; c < C; ++c) v += E.at(x, y, c);
+        return v / C;
+      };
+      for (int y = 0; y < E.height; ++y)
+        for (int x = 0; x < E.width; ++x) {
+          double gx = (gray(x + sp, y - sp) + 2 * gray(x + sp, y) + gray(x + sp, y + sp)) -
+                      (gray(x - sp, y - sp) + 2 * gray(x - sp, y) + gray(x - sp, y + sp));
+          double gy = (gray(x - sp, y + sp) + 2 * gray(x, y + sp) + gray(x + sp, y + sp)) -
+                      (gray(x - sp, y - sp) + 2 * gray(x, y - sp) + gray(x + sp, y - sp));
+          double m = std::hypot(gx, gy);
+          emag.push_back(m);
+          eedges.push_back({m, aligned(gx, gy)});
+        }
+    }
+    std::vector<double> sorted = emag;
+    std::sort(sorted.begin(), sorted.end());
+    const double thr = sorted.empty() ? 0 : sorted[std::min(sorted.size() - 1, sorted.size() * 8 / 10)];
+    std::size_t eStrong = 0, eAligned = 0;
+    for (auto& [m, al] : eedges)
+      if (m >= thr && m > 0) ++eStrong, eAligned += al;
+    const Index3 n = solid.size;
+    auto at = [&](Index3 c) {
+      for (int d = 0; d < 3; ++d) c[d] = o.periodic ? ((c[d] % n[d]) + n[d]) % n[d] : std::clamp(c[d], 0, n[d] - 1);
+      const std::size_t l = (static_cast<std::size_t>(c[2]) * n[1] + c[1]) * n[0] + c[0];
+      double v = 0;
+      for (int ch = 0; ch < C; ++ch) v += solid.values[l * C + ch];
+      return v / C;
+    };
+    nlohmann::json ej;
+    std::size_t allStrong = 0, allAligned = 0;
+    constexpr int kPlaneAxes[3][2] = {{1, 2}, {0, 2}, {0, 1}};
+    for (int a = 0; a < 3; ++a) {
+      const int p = kPlaneAxes[a][0], q = kPlaneAxes[a][1];
+      std::vector<std::size_t> strong(n[2], 0), al(n[2], 0);
+      parallelFor(n[2], [&](std::int64_t z) {
+        for (int y = 0; y < n[1]; ++y)
+          for (int x = 0; x < n[0]; ++x) {
+            const Index3 c{x, y, static_cast<int>(z)};
+            if (mask && !mask->data[(static_cast<std::size_t>(z) * n[1] + y) * n[0] + x]) continue;
+            auto g = [&](int dp, int dq) {
+              Index3 u = c;
+              u[p] += dp * sp;
+              u[q] += dq * sp;
+              return at(u);
+            };
+            double gp = (g(1, -1) + 2 * g(1, 0) + g(1, 1)) - (g(-1, -1) + 2 * g(-1, 0) + g(-1, 1));
+            double gq = (g(-1, 1) + 2 * g(0, 1) + g(1, 1)) - (g(-1, -1) + 2 * g(0, -1) + g(1, -1));
+            double m = std::hypot(gp, gq);
+            if (m >= thr && m > 0) {
+              ++strong[z];
+              al[z] += aligned(gp, gq);
+            }
+          }
+      });
+      std::size_t st = 0, sa = 0;
+      for (int z = 0; z < n[2]; ++z) st += strong[z], sa += al[z];
+      allStrong += st;
+      allAligned += sa;
+      ej[std::string(1, "xyz"[a])] = st ? double(sa) / st : 0.0;
+    }
+    ej["solid"] = allStrong ? double(allAligned) / allStrong : 0.0;
+    ej["exemplar"] = eStrong ? double(eAligned) / eStrong : 0.0;
+    ej["ratio"] = eStrong && eAligned && allStrong ? ej["solid"].get<double>() / ej["exemplar"].get<double>() : 0.0;
+    ej["strong_edge_threshold"] = thr;
+    edgesAll[std::to_string(sp)] = ej;
+  }
+  j["axis_aligned_edges"] = edgesAll;
+
   // Candidate centres: inside the mask when given.
   std::vector<std::size_t> inside;
   if (mask)

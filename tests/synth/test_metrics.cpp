@@ -58,6 +58,39 @@ TEST(SynthMetrics, StackedExemplarHasZeroEnergyInItsOwnPlane) {
   }
   EXPECT_NEAR(m["histogram"]["l1"][0].get<double>(), 0.0, 0.25);
   EXPECT_GT(m["coverage"]["1"]["fraction_used"].get<double>(), 0.0);
+  // Constant along z: every z neighbour pair is equal, and there is no z difference.
+  EXPECT_DOUBLE_EQ(m["gradient"]["z"]["equal_fraction"].get<double>(), 1.0);
+  EXPECT_DOUBLE_EQ(m["gradient"]["z"]["mean"].get<double>(), 0.0);
+  EXPECT_LT(m["gradient"]["x"]["equal_fraction"].get<double>(), 0.2);
+  EXPECT_NEAR(m["gradient"]["x"]["mean"].get<double>(), m["gradient"]["exemplar_columns"].get<double>(),
+              0.15 * m["gradient"]["exemplar_columns"].get<double>());
+}
+
+// A solid of 4 x 4 x 4 blocks of constant value (plus a little noise), the blocks starting
+// at even coordinates as synthesis windows do: its differences sit on the odd edges
+// (3 -> 4, 7 -> 8, ...), and its strong edges are axis-aligned.
+TEST(SynthMetrics, BlockSolidHasLatticeSeams) {
+  Image2D ex = structured(40, 40);
+  Grid g;
+  g.size = {32, 32, 32};
+  Volume<std::uint8_t> v(g);
+  for (int z = 0; z < 32; ++z)
+    for (int y = 0; y < 32; ++y)
+      for (int x = 0; x < 32; ++x) {
+        double b = 40 + 170 * uniform01(9, x / 4, y / 4, z / 4), n = 6 * (uniform01(10, x, y, z) - 0.5);
+        v.at(x, y, z) = static_cast<std::uint8_t>(std::clamp(b + n, 0.0, 255.0));
+      }
+  MetricsOptions o = fastOptions();
+  o.periodic = true;
+  nlohmann::json m = computeMetrics(toSamples(v), {&ex, &ex, &ex}, o);
+  for (const char* a : {"x", "y", "z"}) {
+    EXPECT_GT(m["gradient"][a]["parity_ratio"].get<double>(), 5.0) << a;
+    EXPECT_GT(m["gradient"][a]["odd_edges"].get<double>(), m["gradient"][a]["even_edges"].get<double>()) << a;
+  }
+  EXPECT_GT(m["gradient"]["parity_worst"].get<double>(), 5.0);
+  EXPECT_GT(m["axis_aligned_edges"]["1"]["solid"].get<double>(), 0.6);
+  EXPECT_GT(m["axis_aligned_edges"]["1"]["ratio"].get<double>(), 1.1);  // this exemplar has many itself
+  EXPECT_GT(m["axis_aligned_edges"]["1"]["exemplar"].get<double>(), 0.0);
 }
 
 TEST(SynthMetrics, ConstantSolidScoresBadlyOnCompletenessAndSpectrum) {

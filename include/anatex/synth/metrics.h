@@ -18,6 +18,19 @@
 //    (Chebyshev offset >= taps * spacing); ratio = solid / own (about 1 is good).
 //  * spectrum: ||Cov_s - Cov_e||_F / ||Cov_e||_F of the neighbourhood vectors (the patch
 //    covariance, equivalently the local power spectrum), for axis and oblique slices.
+//  * gradient: the mean absolute difference of neighbouring voxels along each axis, split
+//    by the parity of the lower voxel (synthesis centres sit on even coordinates, so
+//    window borders fall on one parity); parity_ratio = odd / even edges per axis,
+//    parity_worst = the largest max(r, 1/r) over the axes (1 = no lattice-aligned seams).
+//    equal_fraction: the share of neighbouring voxel pairs with identical values (slices
+//    that copy each other along an axis show as streaks, and raise it above the
+//    exemplars' own exemplar_equal_fraction). Also the exemplars' own mean difference
+//    along columns and rows.
+//  * axis_aligned_edges: among the strong edges (Sobel magnitude of the channel mean at
+//    least the exemplars' 80th percentile) of every axis slice, the fraction whose
+//    direction lies within 11.25 degrees of a slice axis (per slice axis and pooled), the
+//    exemplars' own fraction (0.25 for isotropic edges) and solid / exemplar: blocky,
+//    axis-aligned seams raise it above 1. Per tap spacing (Sobel taps s apart).
 //  * coverage: the fraction of exemplar pixels covered by the matched exemplar
 //    neighbourhoods of the axis-slice samples, and the most-covered pixel's count over
 //    the mean count (1 = perfectly uniform).
