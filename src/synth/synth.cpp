@@ -85,9 +85,21 @@ nlohmann::json SynthResult::toJson() const {
   j["iterations"] = nlohmann::json::array();
   for (const auto& r : iterations)
     j["iterations"].push_back({{"level", r.level}, {"iteration", r.iteration}, {"size", r.size},
-                               {"energy", r.energy}, {"kopf_energy", r.kopfEnergy}, {"seconds", r.seconds},
+                               {"energy", r.energy}, {"normalised_energy", r.normalisedEnergy},
+                               {"kopf_energy", r.kopfEnergy}, {"seconds", r.seconds},
                                {"search_seconds", r.searchSeconds}, {"optimise_seconds", r.optimiseSeconds},
                                {"histogram_seconds", r.histogramSeconds}});
+  j["levels"] = nlohmann::json::array();
+  for (const auto& l : levels)
+    j["levels"].push_back({{"level", l.level},
+                           {"size", l.size},
+                           {"iterations", l.iterations},
+                           {"exemplar_size", l.exemplarSize},
+                           {"exemplar_own", l.exemplarOwn},
+                           {"entry_energy", l.entryEnergy},
+                           {"entry_normalised", l.entryNormalised},
+                           {"final_energy", l.finalEnergy},
+                           {"final_normalised", l.finalNormalised}});
   j["coverage"] = coverage;
   j["max_use_vs_uniform"] = maxUse;
   j["pca_dims"] = pcaDims;
@@ -132,6 +144,7 @@ class Engine {
   const Guidance& g_;
   const Progress& progress_;
   std::vector<Prepared> distinct_;
+  std::vector<std::vector<double>> own_;  // distinct -> level -> own figure (LevelRecord)
   std::array<int, 3> exOf_{-1, -1, -1};  // axis -> distinct exemplar
   std::vector<std::optional<FloatImage>> transitionFinest_;
   std::vector<std::vector<FloatImage>> transitionLevels_;  // distinct -> level -> image
@@ -227,12 +240,58 @@ class Engine {
         distinct_[e].level.push_back(buildExemplarLevel(pyr[l], lo));
         if (!transitionLevels_[e].empty()) distinct_[e].level.back().transition = transitionLevels_[e][l].v;
       }
+      own_.emplace_back();
+      for (int l = 0; l < o_.levels; ++l) own_.back().push_back(ownFigure(distinct_[e].level[l]));
       progress_.update("exemplars", double(e + 1) / list.size());
     }
     for (int a = 0; a < 3; ++a)
       if (exOf_[a] >= 0) result_.pcaDims[a] = distinct_[exOf_[a]].level.back().pca.dims();
     result_.exemplarSize = finestSize_;
     result_.stages["exemplars"] = sw.seconds();
+  }
+
+  // The exemplar level's own figure: mean RMS per-tap distance of a deterministic sample
+  // of up to 256 anchors to their nearest anchor at Chebyshev offset >= taps (nearest in
+  // PCA space, by brute force; full distance of the winner). Reduced in sample order.
+  double ownFigure(const ExemplarLevel& E) const {
+    const int nA = static_cast<int>(E.anchorPixel.size()), Q = std::min(nA, 256), D = E.dimension();
+    const int sep = o_.taps;
+    std::vector<double> own(Q, -1.0);
+    parallelForDynamic(Q, 8, [&](std::int64_t qi) {
+      const int id = static_cast<int>((static_cast<std::int64_t>(qi) * nA) / Q);
+      const int x = E.anchorX(id), y = E.anchorY(id);
+      int best = -1;
+      float bd = std::numeric_limits<float>::infinity();
+      // The exact 64 nearest in PCA space first; brute force when none is far enough.
+      const int k = std::min(nA, 64);
+      std::vector<int> idx(k);
+      std::vector<float> dd(k);
+      const int found = E.ann.knn(E.projected.row(id).data(), k, 0.f, idx.data(), dd.data());
+      for (int t = 0; t < found && best < 0; ++t)
+        if (std::max(std::abs(E.anchorX(idx[t]) - x), std::abs(E.anchorY(idx[t]) - y)) >= sep) best = idx[t];
+      if (best < 0) {
+        for (int t = 0; t < nA; ++t) {
+          if (std::max(std::abs(E.anchorX(t) - x), std::abs(E.anchorY(t) - y)) < sep) continue;
+          float d2 = (E.projected.row(t) - E.projected.row(id)).squaredNorm();
+          if (d2 < bd) {
+            bd = d2;
+            best = t;
+          }
+        }
+      }
+      if (best < 0) return;
+      std::vector<float> a(D), b(D);
+      E.neighbourhood(id, a.data());
+      E.neighbourhood(best, b.data());
+      double acc = 0;
+      for (int t = 0; t < D; ++t) acc += double(a[t] - b[t]) * (a[t] - b[t]);
+      own[qi] = std::sqrt(acc / D);
+    });
+    double sum = 0;
+    int cnt = 0;
+    for (double v : own)
+      if (v >= 0) sum += v, ++cnt;
+    return cnt ? sum / cnt : 0.0;
   }
 
   void checkGuidance() const {
@@ -469,22 +528,30 @@ class Engine {
 
   // Energy of the current matches, reduced in slot order.
   void recordEnergy(int iteration, double seconds) {
-    double sumRms = 0, sumKopf = 0;
+    double sumRms = 0, sumKopf = 0, sumNorm = 0;
     std::size_t count = 0;
     const double taps = double(o_.taps) * o_.taps * S_.C;
-    for (int a = 0; a < 3; ++a)
+    for (int a = 0; a < 3; ++a) {
+      double sumA = 0;
       for (std::size_t s = 0; s < S_.match[a].size(); ++s)
         if (S_.match[a][s] >= 0) {
           double d2 = S_.dist2[a][s];
-          sumRms += std::sqrt(d2 / taps);
+          sumA += std::sqrt(d2 / taps);
           sumKopf += std::pow(d2, o_.r / 2);
           ++count;
         }
+      sumRms += sumA;
+      if (exOf_[a] >= 0) {
+        const double own = own_[exOf_[a]][level_];
+        sumNorm += own > 0 ? sumA / own : 0.0;
+      }
+    }
     IterationRecord r;
     r.level = level_;
     r.iteration = iteration;
     r.size = S_.n;
     r.energy = count ? sumRms / count : 0;
+    r.normalisedEnergy = count ? sumNorm / count : 0;
     r.kopfEnergy = count ? sumKopf / count : 0;
     r.seconds = seconds;
     result_.iterations.push_back(r);
@@ -608,6 +675,7 @@ class Engine {
   }
 
   // ---------------------------------------------------------------- optimisation
+
   // Each voxel gathers the exemplar values that the matched neighbourhoods covering it
   // propose (Kwatra 2005 / Kopf 2007 IRLS) and becomes their weighted mean, or with the
   // discrete solver the proposal nearest to that mean.
@@ -1078,6 +1146,34 @@ SynthResult Engine::run() {
       ++doneIt;
       progress_.update("synthesis", double(doneIt) / totalIt);
     }
+    // A search on the level's output: its energy (record K), the matches that seed the
+    // next level's k-coherence search, and for the last level the final figures.
+    {
+      Stopwatch isw;
+      search(o_.iterations[level_], ann);
+      recordEnergy(o_.iterations[level_], isw.seconds());
+      result_.iterations.back().searchSeconds = isw.seconds();
+    }
+    {
+      LevelRecord lr;
+      lr.level = level_;
+      lr.size = S_.n;
+      lr.iterations = o_.iterations[level_];
+      const int a0 = o_.axes[2] ? 2 : (o_.axes[1] ? 1 : 0);
+      lr.exemplarSize = {ex(a0).image.width, ex(a0).image.height};
+      double own = 0;
+      int na = 0;
+      for (int a = 0; a < 3; ++a)
+        if (exOf_[a] >= 0) own += own_[exOf_[a]][level_], ++na;
+      lr.exemplarOwn = na ? own / na : 0;
+      const IterationRecord& first = result_.iterations[result_.iterations.size() - 1 - o_.iterations[level_]];
+      const IterationRecord& last = result_.iterations.back();
+      lr.entryEnergy = first.energy;
+      lr.entryNormalised = first.normalisedEnergy;
+      lr.finalEnergy = last.energy;
+      lr.finalNormalised = last.normalisedEnergy;
+      result_.levels.push_back(lr);
+    }
     result_.stages[fmt::format("level{}", level_)] = lsw.seconds();
     if (level_ + 1 < L) {
       coarse = std::move(S_);
@@ -1085,14 +1181,7 @@ SynthResult Engine::run() {
     }
   }
   level_ = L - 1;
-  // Final search on the final solid, so coverage and the last energy describe the output.
-  {
-    Stopwatch isw;
-    search(o_.iterations[L - 1], o_.search == SearchMode::Ann || level_ < o_.annLevels);
-    recordEnergy(o_.iterations[L - 1], isw.seconds());
-    result_.iterations.back().iteration = -1;  // marks the final measurement
-  }
-  computeCoverage();
+  computeCoverage();  // on the last level's final search, which describes the output
   // Output.
   const int n = S_.n;
   Grid grid;

@@ -258,18 +258,41 @@ TEST(SynthEngine, VoteSolverAndPatchFalloffAreDeterministicAndMatchTheHistogram)
   EXPECT_THROW(bad.validate(), Error);
 }
 
+// Every level of K iterations records K + 1 energies: record 0 measures the solid the
+// level starts from, records 1..K the solid after each iteration (K: the level's output).
+// From record 1 on the energy falls within every level (record 0 of a finer level is the
+// blurred, upsampled solid, which Kopf's energy rates low; docs/synthesis.md). The
+// normalised energy (divided by the exemplar level's own figure) and the per-level
+// summary are filled in.
 TEST(SynthEngine, EnergyFallsWithinEachLevel) {
   Exemplar ex;
   ex.image = blobExemplar(48, 48, 1);
   SynthOptions o = smallOptions(32, true);
   o.iterations = {4, 3};
   SynthResult r = synthesize(ex, o);
-  ASSERT_EQ(r.iterations.size(), 4u + 3u + 1u);
-  for (const auto& it : r.iterations) std::printf("level %d it %d energy %.3f\n", it.level, it.iteration, it.energy);
-  for (std::size_t i = 1; i < r.iterations.size(); ++i)
-    if (r.iterations[i].level == r.iterations[i - 1].level && r.iterations[i].iteration > 0)
+  ASSERT_EQ(r.iterations.size(), (4u + 1u) + (3u + 1u));
+  for (const auto& it : r.iterations)
+    std::printf("level %d it %d energy %.3f normalised %.3f\n", it.level, it.iteration, it.energy, it.normalisedEnergy);
+  for (std::size_t i = 1; i < r.iterations.size(); ++i) {
+    EXPECT_GT(r.iterations[i].normalisedEnergy, 0.0);
+    if (r.iterations[i].level == r.iterations[i - 1].level && r.iterations[i].iteration > 1)
       EXPECT_LE(r.iterations[i].energy, r.iterations[i - 1].energy * 1.02) << "iteration record " << i;
-  EXPECT_LT(r.iterations[3].energy, r.iterations[0].energy);
+  }
+  EXPECT_LT(r.iterations[4].energy, r.iterations[0].energy);  // level 0: output below the random start
+  ASSERT_EQ(r.levels.size(), 2u);
+  for (int l = 0; l < 2; ++l) {
+    const LevelRecord& L = r.levels[l];
+    EXPECT_EQ(L.size, 16 << l);
+    EXPECT_GT(L.exemplarOwn, 0.0);
+    const std::size_t last = l == 0 ? 4 : 8, first = l == 0 ? 0 : 5;
+    EXPECT_EQ(r.iterations[last].iteration, o.iterations[l]);
+    EXPECT_DOUBLE_EQ(L.finalEnergy, r.iterations[last].energy);
+    EXPECT_DOUBLE_EQ(L.entryEnergy, r.iterations[first].energy);
+    EXPECT_NEAR(L.finalNormalised, L.finalEnergy / L.exemplarOwn, 1e-9);
+  }
+  nlohmann::json j = r.toJson();
+  ASSERT_EQ(j["levels"].size(), 2u);
+  EXPECT_TRUE(j["iterations"][0].contains("normalised_energy"));
 }
 
 TEST(SynthEngine, HistogramMatchesTheExemplar) {
@@ -454,3 +477,4 @@ TEST(SynthEngine, RealExemplarGravelHistogram) {
   EXPECT_NEAR(s[0], e[0], 0.01 * e[0]);
   EXPECT_NEAR(s[1], e[1], 0.02 * e[1]);
 }
+

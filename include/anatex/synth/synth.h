@@ -141,15 +141,35 @@ struct SynthOptions {
   void validate() const;
 };
 
-// Energy record of one iteration: mean over centres and axes of the RMS per-tap distance
-// sqrt(||s - e||^2 / (N^2 C)) (8-bit units, all channels incl. the feature), measured on
-// the matches found by that iteration's search, before its optimisation.
+// Energy record of one search: mean over centres and axes of the RMS per-tap distance
+// sqrt(||s - e||^2 / (N^2 C)) (8-bit units, all channels incl. the feature) between each
+// slice neighbourhood of the current solid and its match. Each level of K iterations has
+// K + 1 records: iteration i < K measures the solid entering iteration i (record 0: the
+// random or upsampled solid), iteration K the level's output (a search after its last
+// iteration; the last level's is the final measurement of the output solid).
 struct IterationRecord {
   int level = 0, iteration = 0, size = 0;
   double energy = 0;          // as above
+  // energy / the exemplar level's own figure (LevelRecord::exemplarOwn, per axis): raw
+  // energies of different levels are not comparable (finer exemplar levels have more
+  // detail), normalised ones are; 1 = as close as the exemplar is to itself.
+  double normalisedEnergy = 0;
   double kopfEnergy = 0;      // mean ||s - e||^r per centre (Kopf eq. 1 / #terms)
-  double seconds = 0;          // the whole iteration
+  double seconds = 0;          // the whole iteration (the search alone for record K)
   double searchSeconds = 0, optimiseSeconds = 0, histogramSeconds = 0;  // its phases
+};
+
+// Per-level summary.
+struct LevelRecord {
+  int level = 0, size = 0, iterations = 0;
+  std::array<int, 2> exemplarSize{0, 0};  // of the first constrained axis' exemplar
+  // The exemplar level's own figure (mean over the constrained axes): the mean RMS per-tap
+  // distance of its neighbourhoods to their nearest non-overlapping neighbourhood
+  // (Chebyshev offset >= taps; as metrics.h's completeness "exemplar_own", on a
+  // deterministic sample of up to 256 anchors, nearest found in PCA space).
+  double exemplarOwn = 0;
+  double entryEnergy = 0, entryNormalised = 0;  // record 0: the solid the level starts from
+  double finalEnergy = 0, finalNormalised = 0;  // record K: the level's output
 };
 
 struct SynthResult {
@@ -157,13 +177,14 @@ struct SynthResult {
   Volume<RGB8> rgb;           // when they are RGB
   int channels = 0;           // 1 or 3
   std::vector<IterationRecord> iterations;
+  std::vector<LevelRecord> levels;
   // Exemplar usage at the finest level (per exemplar axis): fraction of exemplar pixels
   // covered by a matched neighbourhood, and max coverage / mean coverage.
   std::array<double, 3> coverage{0, 0, 0}, maxUse{0, 0, 0};
   nlohmann::json stages;      // seconds per stage: "exemplars", "level0", ...
   std::array<int, 3> pcaDims{0, 0, 0};  // finest level, per axis
   std::array<int, 2> exemplarSize{0, 0};  // width, height used (finest)
-  nlohmann::json toJson() const;   // iterations, coverage, stages
+  nlohmann::json toJson() const;   // iterations, levels, coverage, stages
 };
 
 // exemplars[i]: the exemplar for slices orthogonal to axis i; all must have the same
