@@ -30,6 +30,8 @@ struct SynthCli {
   std::string search = "kcoherence", solver = "best";
   std::vector<int> iterations;
   bool noHistogramTransfer = false;
+  bool noBalanceAxes = false;
+  std::vector<int> startFalloffIterations;
   synth::SynthOptions o;
   // guided mode (issue 4): --coords DIR
   std::string coords, exemplarAcross, orient = "full";
@@ -146,12 +148,17 @@ void run(SynthCli& a) {
   if (!a.coords.empty()) {
     a.o.seed = a.common.seed;
     a.o.histogramTransfer = !a.noHistogramTransfer;
+    a.o.balanceAxes = !a.noBalanceAxes;
+    if (!a.startFalloffIterations.empty())
+      a.o.startFalloffIterations = {a.startFalloffIterations[0], a.startFalloffIterations[1]};
     if (!a.iterations.empty()) a.o.iterations = a.iterations;
     return runGuided(a);
   }
   synth::SynthOptions& o = a.o;
   o.seed = a.common.seed;
   o.histogramTransfer = !a.noHistogramTransfer;
+  o.balanceAxes = !a.noBalanceAxes;
+  if (!a.startFalloffIterations.empty()) o.startFalloffIterations = {a.startFalloffIterations[0], a.startFalloffIterations[1]};
   if (!a.iterations.empty()) o.iterations = a.iterations;
   else if (static_cast<int>(o.iterations.size()) != o.levels) {
     std::vector<int> def = {6, 4, 3};
@@ -225,6 +232,9 @@ void run(SynthCli& a) {
   P["mode_steps"] = o.modeSteps;
   P["mode_bandwidth"] = o.modeBandwidth;
   P["patch_falloff"] = o.patchFalloff;
+  P["start_falloff"] = o.startFalloff;
+  P["start_falloff_iterations"] = o.startFalloffIterations;
+  P["balance_axes"] = o.balanceAxes;
   P["colour_histogram"] = o.colourHistogramWeight;
   P["index_histogram"] = o.indexHistogramWeight;
   P["histogram_transfer"] = o.histogramTransfer;
@@ -307,6 +317,13 @@ void registerSynth(CLI::App& app) {
   sub->add_option("--patch-falloff", a->o.patchFalloff,
                   "Gaussian falloff sigma (in taps) of proposal weights from the patch centre; 0 = flat")
       ->capture_default_str();
+  sub->add_option("--start-falloff", a->o.startFalloff,
+                  "Falloff sigma in the first iterations of each level (when --patch-falloff is 0); 0 = off")
+      ->capture_default_str();
+  sub->add_option("--start-falloff-iterations", a->startFalloffIterations,
+                  "Iterations that use --start-falloff: of the coarsest level, of each finer level (default 3 1)")
+      ->expected(2);
+  sub->add_flag("--no-balance-axes", a->noBalanceAxes, "Do not balance the slice orientations' weights");
   sub->add_option("--mode-steps", a->o.modeSteps, "Mean-shift steps of the discrete solver")->capture_default_str();
   sub->add_option("--mode-bandwidth", a->o.modeBandwidth, "Mean-shift bandwidth (x spread)")->capture_default_str();
   sub->add_option("--colour-histogram", a->o.colourHistogramWeight, "Colour histogram re-weighting lambda")

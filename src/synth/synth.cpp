@@ -43,6 +43,9 @@ void SynthOptions::validate() const {
   if (!(featureWeight >= 0)) fail("--feature-weight must be >= 0 (got {})", featureWeight);
   if (modeSteps < 0 || modeSteps > 20) fail("--mode-steps must be in 0..20 (got {})", modeSteps);
   if (!(patchFalloff >= 0)) fail("--patch-falloff must be >= 0 (got {})", patchFalloff);
+  if (!(startFalloff >= 0)) fail("--start-falloff must be >= 0 (got {})", startFalloff);
+  if (startFalloffIterations[0] < 0 || startFalloffIterations[1] < 0)
+    fail("--start-falloff-iterations must be >= 0 (got {} {})", startFalloffIterations[0], startFalloffIterations[1]);
   if (!(modeBandwidth > 0)) fail("--mode-bandwidth must be > 0 (got {})", modeBandwidth);
   if (step < 1 || step > taps) fail("--step must be in 1..--taps (got {})", step);
   if (!periodic && ((taps / 2) % step != 0 || ((size >> (levels - 1)) - taps / 2) % step != 0))
@@ -675,7 +678,6 @@ class Engine {
   }
 
   // ---------------------------------------------------------------- optimisation
-
   // Each voxel gathers the exemplar values that the matched neighbourhoods covering it
   // propose (Kwatra 2005 / Kopf 2007 IRLS) and becomes their weighted mean, or with the
   // discrete solver the proposal nearest to that mean.
@@ -693,6 +695,19 @@ class Engine {
         if (S_.match[a][s] < 0) return;
         w[a][s] = unitWeights ? 1.f : static_cast<float>(std::pow(std::max<double>(S_.dist2[a][s], floorD2), wexp));
       });
+      // --balance-axes: divide by the axis' geometric mean weight (reduced in slot order),
+      // so that no slice orientation wins most voxels merely because its windows copy
+      // their own slices (which then stack along its normal: streaks).
+      if (o_.balanceAxes && !unitWeights) {
+        double sumLog = 0;
+        std::size_t cnt = 0;
+        for (std::size_t s = 0; s < w[a].size(); ++s)
+          if (S_.match[a][s] >= 0) sumLog += std::log(double(w[a][s])), ++cnt;
+        if (cnt) {
+          const float g = static_cast<float>(std::exp(sumLog / cnt));
+          for (float& x : w[a]) x /= g;
+        }
+      }
     }
     const bool framed = g_.frames != nullptr;
     // Per-tap falloff factor (--patch-falloff), separable: fall[t] * fall[b].
@@ -1112,6 +1127,7 @@ SynthResult Engine::run() {
   for (int it : o_.iterations) totalIt += it;
   LevelState coarse;
   std::array<const ExemplarLevel*, 3> coarseEx{nullptr, nullptr, nullptr};
+  const double userFalloff = o_.patchFalloff;
   for (level_ = 0; level_ < L; ++level_) {
     Stopwatch lsw;
     LevelState st;
@@ -1136,6 +1152,11 @@ SynthResult Engine::run() {
       const double tSearch = isw.seconds();
       auto factors = histogramFactors();
       const double tHist = isw.seconds();
+      // The falloff of this iteration: --patch-falloff where set, else --start-falloff in
+      // the first --start-falloff-iterations of the level (o_ is the engine's own copy;
+      // both optimisation paths read o_.patchFalloff).
+      const int startIts = o_.startFalloffIterations[level_ == 0 ? 0 : 1];
+      o_.patchFalloff = userFalloff > 0 ? userFalloff : it < startIts ? o_.startFalloff : 0.0;
       optimise(&factors, false);
       const double tOpt = isw.seconds();
       if (o_.histogramTransfer) histogramTransfer();
@@ -1181,6 +1202,7 @@ SynthResult Engine::run() {
     }
   }
   level_ = L - 1;
+  o_.patchFalloff = userFalloff;
   computeCoverage();  // on the last level's final search, which describes the output
   // Output.
   const int n = S_.n;

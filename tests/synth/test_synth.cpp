@@ -10,6 +10,7 @@
 #include "anatex/core/parallel.h"
 #include "anatex/core/random.h"
 #include "anatex/io/png_io.h"
+#include "anatex/synth/metrics.h"
 #include "anatex/synth/neighbourhood.h"
 #include "anatex/synth/synth.h"
 
@@ -236,6 +237,7 @@ TEST(SynthEngine, VoteSolverAndPatchFalloffAreDeterministicAndMatchTheHistogram)
   }
   SynthOptions flat = o;
   flat.patchFalloff = 0;
+  flat.startFalloff = 0;  // flat weights in every iteration
   EXPECT_FALSE(synthesize(ex, flat).rgb.data == a.rgb.data);
   // The falloff with the default solver: the energy falls within each level, except at
   // the first iteration after upsampling (the rise documented in synthesis.md, Known
@@ -478,3 +480,93 @@ TEST(SynthEngine, RealExemplarGravelHistogram) {
   EXPECT_NEAR(s[1], e[1], 0.02 * e[1]);
 }
 
+
+namespace {
+// Large dark cells on a bright background, both with a little noise: a structured exemplar
+// whose region borders run in every direction.
+Image2D cellExemplar(int w, int h, std::uint64_t seed) {
+  Image2D img(w, h, 1);
+  std::vector<float> v(static_cast<std::size_t>(w) * h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) v[y * w + x] = 190.f + 20.f * static_cast<float>(uniform01(seed, 1, x, y));
+  const int discs = w * h / 150;
+  for (int d = 0; d < discs; ++d) {
+    double cx = uniform01(seed, 2, d) * w, cy = uniform01(seed, 3, d) * h, r = 4 + 5 * uniform01(seed, 4, d);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        if ((x - cx) * (x - cx) + (y - cy) * (y - cy) < r * r)
+          v[y * w + x] = 50.f + 20.f * static_cast<float>(uniform01(seed, 6, x, y));
+  }
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) img.at(x, y, 0) = static_cast<std::uint8_t>(std::clamp(v[y * w + x], 0.f, 255.f));
+  return img;
+}
+}  // namespace
+
+// The default (--start-falloff 0.15 in the first iterations of each level) leaves no seams
+// on the centre lattice. Window borders fall between voxels 2k + 1 and 2k + 2, so blocky
+// seams show as a larger mean difference across odd edges than across even ones (the
+// metrics' gradient parity ratio), and as an excess of axis-aligned strong edges. The
+// flat-weight solver of before (--start-falloff 0) shows both on this exemplar, which
+// makes sure that the statistic sees seams.
+TEST(SynthEngine, DefaultHasNoLatticeAlignedSeams) {
+  Exemplar ex;
+  ex.image = cellExemplar(64, 64, 5);
+  MetricsOptions mo;
+  mo.exemplarSize = 0;
+  mo.spacings = {1, 2};
+  mo.samplesPerOrientation = 400;
+  mo.exemplarSamples = 200;
+  mo.periodic = true;
+  SynthOptions o = smallOptions(32, true);
+  o.iterations = {4, 3};
+  auto figures = [&](const SynthOptions& opt) {
+    SynthResult r = synthesize(ex, opt);
+    return computeMetrics(toSamples(r.gray), {&ex.image, &ex.image, &ex.image}, mo);
+  };
+  nlohmann::json def = figures(o);
+  SynthOptions flat = o;
+  flat.startFalloff = 0;
+  nlohmann::json old = figures(flat);
+  const double pDef = def["gradient"]["parity_worst"].get<double>(), pOld = old["gradient"]["parity_worst"].get<double>();
+  const double aDef = def["axis_aligned_edges"]["2"]["ratio"].get<double>();
+  const double aOld = old["axis_aligned_edges"]["2"]["ratio"].get<double>();
+  std::printf("parity default %.3f flat %.3f; axis-aligned edges (s2) default %.3f flat %.3f\n", pDef, pOld, aDef, aOld);
+  EXPECT_LT(pDef, 1.45);
+  EXPECT_GT(pOld, 1.6);
+  EXPECT_LT(aDef, 1.12);
+  EXPECT_GT(aOld, aDef + 0.08);
+  EXPECT_LT(def["spectrum"]["1"]["axes"].get<double>(), old["spectrum"]["1"]["axes"].get<double>());
+}
+
+// The start falloff and the axis balance are deterministic across thread counts and keep
+// the histogram (with the vote solver too), and each changes the solid.
+TEST(SynthEngine, StartFalloffAndAxisBalanceAreDeterministic) {
+  Exemplar ex;
+  ex.image = blobExemplar(48, 48, 3);
+  SynthOptions o = smallOptions(32, true);
+  o.startFalloffIterations = {2, 1};
+  setThreadCount(1);
+  SynthResult a = synthesize(ex, o);
+  setThreadCount(2);
+  SynthResult b = synthesize(ex, o);
+  setThreadCount(0);
+  EXPECT_TRUE(a.rgb.data == b.rgb.data);
+  for (int c = 0; c < 3; ++c) {
+    auto s = channelStats(a, c, true);
+    auto e = imageStats(ex.image, c);
+    EXPECT_NEAR(s[0], e[0], 0.01 * e[0]) << "channel " << c;
+    EXPECT_NEAR(s[1], e[1], 0.02 * e[1]) << "channel " << c;
+  }
+  SynthOptions noFalloff = o, noBalance = o;
+  noFalloff.startFalloff = 0;
+  noBalance.balanceAxes = false;
+  EXPECT_FALSE(synthesize(ex, noFalloff).rgb.data == a.rgb.data);
+  EXPECT_FALSE(synthesize(ex, noBalance).rgb.data == a.rgb.data);
+  SynthOptions bad;
+  bad.startFalloff = -0.1;
+  EXPECT_THROW(bad.validate(), Error);
+  bad = SynthOptions{};
+  bad.startFalloffIterations = {-1, 1};
+  EXPECT_THROW(bad.validate(), Error);
+}

@@ -129,6 +129,23 @@ struct SynthOptions {
   // borders (a Gaussian weighting of overlapping neighbourhoods in the manner of Kwatra et
   // al. 2005, "Texture optimization for example-based synthesis").
   double patchFalloff = 0.0;
+  // --start-falloff: the falloff sigma (as --patch-falloff) used, when --patch-falloff is
+  // 0, in the first iterations of each level only: startFalloffIterations[0] of the
+  // coarsest, [1] of every finer level (--start-falloff-iterations A B). Those iterations
+  // assemble a level's structure from random values or from the blurred, upsampled
+  // coarser solid; with flat weights one low-distance (often flat) window wins its whole
+  // footprint there, and the axis-aligned blocks it leaves are kept by the later
+  // iterations and inherited by the finer levels (ihc, brick). The later iterations keep
+  // flat weights, which copy coherent 8 x 8 patches (a falloff in every iteration turns
+  // gravel and grass into a mosaic of 2 x 2 cells). 0: off. See docs/synthesis.md, "Seams".
+  double startFalloff = 0.15;
+  std::array<int, 2> startFalloffIterations = {3, 1};
+  // --balance-axes (default on; --no-balance-axes): each slice orientation's IRLS weights
+  // are divided by their geometric mean over that orientation's centres, so that the
+  // orientations win comparable shares of the voxels. Without it one orientation (z on
+  // gravel and grass) wins most voxels because its windows match the slices they copied,
+  // and its adjacent slices copy one match: streaks along its normal.
+  bool balanceAxes = true;
   double colourHistogramWeight = 1.0;  // --colour-histogram: lambda_c (0: off)
   double indexHistogramWeight = 4.0;   // --index-histogram: lambda_i (0: off)
   int histogramBins = 16;              // colour histogram bins per channel
