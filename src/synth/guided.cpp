@@ -82,6 +82,11 @@ GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames
     // level, 0.16 with two), so the map is refined at the finest level only.
     so.levels = 1;
     so.iterations = {std::max(4, so.iterations.back() + 1)};
+    // The start falloff helps a level form its structure from noise or blur; the map
+    // starts coherent, and the falloff would loosen it (correspondence 0.54 with it,
+    // 0.70 without, on the bench_correspondence shapes).
+    if (so.patchFalloff == 0) so.startFalloff = 0;
+    so.balanceAxes = false;  // all three orientations start coherent from the map
   }
   const int f = 1 << (so.levels - 1);
   // The engine's box: the mask's bounding box + margin on every side, each dimension
