@@ -1,5 +1,7 @@
 // bench_synth: seconds and peak memory of solid synthesis (synth::synthesize) per size.
 //   bench_synth [OUT.json] [sizes...]      (default bench_synth.json, sizes 64 128 256)
+// Each size runs $ANATEX_BENCH_REPEATS times (default 3); the JSON gives every run and the
+// medians (seconds, cpu_seconds; peak_mb is the largest).
 // Exemplar: ../shared/data/exemplars/gravel.png (downsampled to 128 x 128, the issue's
 // setting) when present, else a synthetic 128 x 128 blob texture. Every size runs in a
 // forked child so that its peak resident memory (wait4 ru_maxrss) is its own.
@@ -7,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -66,45 +69,88 @@ int main(int argc, char** argv) {
   j["machine"] = machineDescription();
   j["threads"] = threadCount();
   j["exemplar"] = exName;
+  int repeats = 3;
+  if (const char* e = std::getenv("ANATEX_BENCH_REPEATS")) repeats = std::max(1, std::atoi(e));
+  j["repeats"] = repeats;
   j["runs"] = nlohmann::json::array();
   for (int n : sizes) {
-    int fd[2];
-    if (pipe(fd) != 0) return 1;
-    pid_t pid = fork();
-    if (pid == 0) {
-      close(fd[0]);
-      synth::SynthOptions o;
-      o.size = n;
-      o.periodic = true;
-      Stopwatch sw;
-      synth::SynthResult r = synth::synthesize(ex, o);
-      double s = sw.seconds();
-      nlohmann::json c = {{"seconds", s}, {"stages", r.stages}, {"final_energy", r.iterations.back().energy}};
-      std::string txt = c.dump();
-      if (write(fd[1], txt.data(), txt.size()) < 0) _exit(2);
+    nlohmann::json reps = nlohmann::json::array();
+    for (int rep = 0; rep < repeats; ++rep) {
+      int fd[2];
+      if (pipe(fd) != 0) return 1;
+      pid_t pid = fork();
+      if (pid == 0) {
+        close(fd[0]);
+        synth::SynthOptions o;
+        o.size = n;
+        o.periodic = true;
+        Stopwatch sw;
+        synth::SynthResult r = synth::synthesize(ex, o);
+        double s = sw.seconds();
+        nlohmann::json levels = nlohmann::json::array();
+        for (const auto& l : r.levels)
+          levels.push_back({{"size", l.size}, {"final_energy", l.finalEnergy}, {"final_normalised", l.finalNormalised}});
+        nlohmann::json c = {{"seconds", s},
+                            {"stages", r.stages},
+                            {"final_energy", r.iterations.back().energy},
+                            {"final_normalised_energy", r.iterations.back().normalisedEnergy},
+                            {"levels", levels}};
+        std::string txt = c.dump();
+        if (write(fd[1], txt.data(), txt.size()) < 0) _exit(2);
+        close(fd[1]);
+        _exit(0);
+      }
       close(fd[1]);
-      _exit(0);
+      std::string txt;
+      char buf[4096];
+      for (ssize_t k; (k = read(fd[0], buf, sizeof buf)) > 0;) txt.append(buf, k);
+      close(fd[0]);
+      int status = 0;
+      rusage ru{};
+      wait4(pid, &status, 0, &ru);
+      nlohmann::json run = {{"size", n}, {"peak_mb", ru.ru_maxrss / 1024.0},
+                            {"cpu_seconds", ru.ru_utime.tv_sec + ru.ru_utime.tv_usec * 1e-6 + ru.ru_stime.tv_sec +
+                                                ru.ru_stime.tv_usec * 1e-6}};
+      if (WIFEXITED(status) && WEXITSTATUS(status) == 0 && !txt.empty()) {
+        nlohmann::json c = nlohmann::json::parse(txt);
+        run["seconds"] = c["seconds"];
+        run["stages"] = c["stages"];
+        run["final_energy"] = c["final_energy"];
+        run["final_normalised_energy"] = c["final_normalised_energy"];
+        run["levels"] = c["levels"];
+      } else {
+        run["error"] = "child failed";
+      }
+      std::fprintf(stderr, "size %d run %d: %s\n", n, rep + 1, run.dump().c_str());
+      reps.push_back(run);
     }
-    close(fd[1]);
-    std::string txt;
-    char buf[4096];
-    for (ssize_t k; (k = read(fd[0], buf, sizeof buf)) > 0;) txt.append(buf, k);
-    close(fd[0]);
-    int status = 0;
-    rusage ru{};
-    wait4(pid, &status, 0, &ru);
-    nlohmann::json run = {{"size", n}, {"peak_mb", ru.ru_maxrss / 1024.0},
-                          {"cpu_seconds", ru.ru_utime.tv_sec + ru.ru_utime.tv_usec * 1e-6 + ru.ru_stime.tv_sec +
-                                              ru.ru_stime.tv_usec * 1e-6}};
-    if (WIFEXITED(status) && WEXITSTATUS(status) == 0 && !txt.empty()) {
-      nlohmann::json c = nlohmann::json::parse(txt);
-      run["seconds"] = c["seconds"];
-      run["stages"] = c["stages"];
-      run["final_energy"] = c["final_energy"];
+    // Medians over the repeats (the median run's stages and figures), largest peak memory.
+    std::vector<nlohmann::json> ok;
+    for (const auto& r : reps)
+      if (!r.contains("error")) ok.push_back(r);
+    nlohmann::json run = {{"size", n}, {"repeats", reps}};
+    if (ok.empty()) {
+      run["error"] = "every run failed";
     } else {
-      run["error"] = "child failed";
+      std::sort(ok.begin(), ok.end(), [](const nlohmann::json& a, const nlohmann::json& b) {
+        return a["seconds"].get<double>() < b["seconds"].get<double>();
+      });
+      const nlohmann::json& med = ok[ok.size() / 2];
+      std::vector<double> cpu;
+      double peak = 0;
+      for (const auto& r : ok) {
+        cpu.push_back(r["cpu_seconds"].get<double>());
+        peak = std::max(peak, r["peak_mb"].get<double>());
+      }
+      std::sort(cpu.begin(), cpu.end());
+      run["seconds"] = med["seconds"];
+      run["cpu_seconds"] = cpu[cpu.size() / 2];
+      run["peak_mb"] = peak;
+      run["stages"] = med["stages"];
+      run["final_energy"] = med["final_energy"];
+      run["final_normalised_energy"] = med["final_normalised_energy"];
+      run["levels"] = med["levels"];
     }
-    std::fprintf(stderr, "size %d: %s\n", n, run.dump().c_str());
     j["runs"].push_back(run);
   }
   writeJson(out, j);
