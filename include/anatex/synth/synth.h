@@ -25,7 +25,10 @@
 //     normalised histograms). The default Solver::Best instead copies the single
 //     proposal with the largest re-weighted weight (a discrete solver in the manner of
 //     Chen & Wang 2010, which does not blur); Solver::Discrete copies the proposal
-//     nearest to the proposals' mean-shift mode;
+//     nearest to the proposals' mean-shift mode. By default the first iterations of each
+//     level weight proposals by a Gaussian falloff from their window's centre
+//     (SynthOptions::startFalloff, against block seams), and each orientation's weights
+//     are divided by their geometric mean (SynthOptions::balanceAxes, against streaks);
 //  3. optionally a per-channel CDF histogram transfer of the solid to the exemplar's
 //     (as the Prieto et al. 2012 re-implementation does after every iteration).
 // Coarse to fine over `levels` pyramid levels (solid size n / 2^(levels-1-l), exemplar
