@@ -315,3 +315,13 @@ NeckScene makeNeckScene(double spacing, std::uint64_t seed, const Progress& prog
 }
 
 }  // namespace anatex
+
+namespace anatex {
+
+ModelCoordinates phantomCoordinates(const PhantomOptions& options, double marginMm) {
+  const MRep model = phantomModel(options);
+  const Box3 box = boundingBox(model, marginMm);
+  return coordinatesFromMRep(model, options.shape, Grid::covering(box.lo, box.hi, options.spacing), nullptr);
+}
+
+}  // namespace anatex

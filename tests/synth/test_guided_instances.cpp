@@ -21,9 +21,8 @@ ModelCoordinates scm(double bend, double belly, double spacing) {
   po.shape = "scm";
   po.bend = bend;
   po.belly = belly;
-  MRep model = phantomModel(po);
-  Box3 box = boundingBox(model, 5.0);
-  return coordinatesFromMRep(model, "scm", Grid::covering(box.lo, box.hi, spacing), nullptr);
+  po.spacing = spacing;
+  return phantomCoordinates(po);
 }
 
 synth::GuidedMaterial fibres() {

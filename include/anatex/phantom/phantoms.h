@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "anatex/coords/model_coordinates.h"
 #include "anatex/core/progress.h"
 #include "anatex/core/volume.h"
 #include "anatex/medial/mrep.h"
@@ -51,6 +52,10 @@ struct Phantom {
 
 // The m-rep alone (cheap).
 MRep phantomModel(const PhantomOptions& options);
+// The m-rep's model coordinates (coords/model_coordinates.h, default options) on an
+// axis-aligned grid at options.spacing covering its boundary + marginMm; `source` names
+// the shape. What the guided benchmarks and tests synthesise over.
+ModelCoordinates phantomCoordinates(const PhantomOptions& options, double marginMm = 5.0);
 // The m-rep, its label map and the CT.
 Phantom makePhantom(const PhantomOptions& options, const Progress& progress = {});
 
