@@ -291,7 +291,6 @@ GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames
   GuidedResult res;
   res.box = box;
   res.modelScale = modelScale;
-  res.cube = so.size;
   res.engine = synthesize({&across, &along, &along}, so, gd, progress);
   res.texture = Volume<RGB8>(g, RGB8{0, 0, 0});
   for (std::size_t n = 0; n < g.voxelCount(); ++n) {

@@ -831,7 +831,7 @@ class Engine {
       fall[t] = o_.patchFalloff > 0 ? static_cast<float>(std::exp(-d * d / (2 * sg * sg))) : 1.f;
     }
     if (framed && o_.solver == Solver::Best && scatterFits()) {
-      optimiseFramedBest(factors, w, fall);
+      optimiseFramedBest(factors, w);
       return;
     }
     parallelForDynamic(static_cast<std::int64_t>(n[1]) * n[2], 16, [&](std::int64_t row) {
@@ -1040,8 +1040,7 @@ class Engine {
   // atomic on (the weight's top 24 bits, axis, slot), a total order, so the result does
   // not depend on the threads' order. Cost: 8 N^2 cheap tests per centre instead of a
   // search of the centres around every voxel.
-  void optimiseFramedBest(const std::vector<std::vector<float>>* factors, const std::array<std::vector<float>, 3>& w,
-                          const float* fall) {
+  void optimiseFramedBest(const std::vector<std::vector<float>>* factors, const std::array<std::vector<float>, 3>& w) {
     const int C = S_.C, N = o_.taps, h = half();
     const Index3 n = S_.d;
     const std::size_t V = voxelCount();
@@ -1113,7 +1112,6 @@ class Engine {
           }
       });
     }
-    (void)fall;  // the falloff is evaluated at the exact in-plane position above
     parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t lvi) {
       const std::uint64_t key = best[lvi].load(std::memory_order_relaxed);
       if (!key) return;  // no proposal: keep the value

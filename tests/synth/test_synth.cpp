@@ -74,6 +74,26 @@ std::vector<double> imageStats(const Image2D& img, int c) {
   return {m, std::sqrt(std::max(0.0, s2 / n - m * m))};
 }
 
+// The same options synthesised at one and at two threads (callers compare the bytes).
+std::pair<SynthResult, SynthResult> atOneAndTwoThreads(const Exemplar& ex, const SynthOptions& o) {
+  setThreadCount(1);
+  SynthResult a = synthesize(ex, o);
+  setThreadCount(2);
+  SynthResult b = synthesize(ex, o);
+  setThreadCount(0);
+  return {std::move(a), std::move(b)};
+}
+
+// Every channel's mean within 1 % and standard deviation within 2 % of the exemplar's.
+void expectHistogramOf(const SynthResult& a, const Exemplar& ex) {
+  for (int c = 0; c < 3; ++c) {
+    auto s = channelStats(a, c, true);
+    auto e = imageStats(ex.image, c);
+    EXPECT_NEAR(s[0], e[0], 0.01 * e[0]) << "channel " << c;
+    EXPECT_NEAR(s[1], e[1], 0.02 * e[1]) << "channel " << c;
+  }
+}
+
 }  // namespace
 
 TEST(SynthPca, RecoversLowRankStructureAndIsOrthonormal) {
@@ -198,11 +218,7 @@ TEST(SynthEngine, SameBytesAtOneAndTwoThreads) {
   Exemplar ex;
   ex.image = blobExemplar(48, 48, 3);
   SynthOptions o = smallOptions(32, true);
-  setThreadCount(1);
-  SynthResult a = synthesize(ex, o);
-  setThreadCount(2);
-  SynthResult b = synthesize(ex, o);
-  setThreadCount(0);
+  auto [a, b] = atOneAndTwoThreads(ex, o);
   ASSERT_EQ(a.channels, 3);
   ASSERT_EQ(a.rgb.size(), b.rgb.size());
   EXPECT_TRUE(a.rgb.data == b.rgb.data);
@@ -222,19 +238,10 @@ TEST(SynthEngine, VoteSolverAndPatchFalloffAreDeterministicAndMatchTheHistogram)
   SynthOptions o = smallOptions(32, true);
   o.solver = Solver::Vote;
   o.patchFalloff = 0.15;
-  setThreadCount(1);
-  SynthResult a = synthesize(ex, o);
-  setThreadCount(2);
-  SynthResult b = synthesize(ex, o);
-  setThreadCount(0);
+  auto [a, b] = atOneAndTwoThreads(ex, o);
   ASSERT_EQ(a.rgb.size(), b.rgb.size());
   EXPECT_TRUE(a.rgb.data == b.rgb.data);
-  for (int c = 0; c < 3; ++c) {
-    auto s = channelStats(a, c, true);
-    auto e = imageStats(ex.image, c);
-    EXPECT_NEAR(s[0], e[0], 0.01 * e[0]) << "channel " << c;
-    EXPECT_NEAR(s[1], e[1], 0.02 * e[1]) << "channel " << c;
-  }
+  expectHistogramOf(a, ex);
   SynthOptions flat = o;
   flat.patchFalloff = 0;
   flat.startFalloff = 0;  // flat weights in every iteration
@@ -546,18 +553,9 @@ TEST(SynthEngine, StartFalloffAndAxisBalanceAreDeterministic) {
   ex.image = blobExemplar(48, 48, 3);
   SynthOptions o = smallOptions(32, true);
   o.startFalloffIterations = {2, 1};
-  setThreadCount(1);
-  SynthResult a = synthesize(ex, o);
-  setThreadCount(2);
-  SynthResult b = synthesize(ex, o);
-  setThreadCount(0);
+  auto [a, b] = atOneAndTwoThreads(ex, o);
   EXPECT_TRUE(a.rgb.data == b.rgb.data);
-  for (int c = 0; c < 3; ++c) {
-    auto s = channelStats(a, c, true);
-    auto e = imageStats(ex.image, c);
-    EXPECT_NEAR(s[0], e[0], 0.01 * e[0]) << "channel " << c;
-    EXPECT_NEAR(s[1], e[1], 0.02 * e[1]) << "channel " << c;
-  }
+  expectHistogramOf(a, ex);
   SynthOptions noFalloff = o, noBalance = o;
   noFalloff.startFalloff = 0;
   noBalance.balanceAxes = false;

@@ -83,7 +83,6 @@ struct GuidedResult {
   Volume<RGB8> texture;  // on the coordinates' grid, black outside the mask
   SynthResult engine;    // the engine's record (energies, coverage, stages)
   Index3 box{0, 0, 0};   // the engine's solid (the mask's bounding box + margin, rounded up)
-  int cube = 0;          // the largest of box
   std::array<float, 3> modelScale{0, 0, 0};  // what Init::Model used (0 with Init::Random)
 };
 
