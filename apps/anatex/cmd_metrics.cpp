@@ -233,11 +233,10 @@ void run(MetricsCli& a) {
     });
   }
   if (guided) {
-    synth::OrientationFigures of = report.stage("orientation", [&] {
-      return synth::orientationError(tex.rgb, cd.field.mask, cd.frames.du, cd.frames.dv);
+    const synth::FrameOrientation of = report.stage("orientation", [&] {
+      return synth::frameOrientation(tex.rgb, cd.field.mask, cd.frames.du, cd.frames.dv);
     });
-    F["orientation"] = {{"median_deg", of.medianDegrees}, {"p25_deg", of.p25Degrees}, {"p75_deg", of.p75Degrees},
-                        {"voxels", of.voxels}};
+    F["orientation"] = orientationJson(of);
   }
   if (!expected.empty()) {
     std::vector<double> fid = report.stage("regions", [&] { return synth::regionFidelity(tex.rgb, cd.regions, expected); });

@@ -96,6 +96,8 @@ std::string cacheKey(const Scene& scene, std::size_t s, std::uint64_t seed, doub
   if (S.material.exemplar.generated.empty()) k["exemplar"] = fileChecksum(S.material.exemplar.path);
   if (S.material.exemplarAcross && S.material.exemplarAcross->generated.empty())
     k["exemplar_across"] = fileChecksum(S.material.exemplarAcross->path);
+  if (S.material.exemplarSheet && S.material.exemplarSheet->generated.empty())
+    k["exemplar_sheet"] = fileChecksum(S.material.exemplarSheet->path);
   for (const auto& r : S.material.regionExemplars) {  // per-region exemplar files
     if (r.exemplar.generated.empty()) k["region_exemplars"].push_back(fileChecksum(r.exemplar.path));
     if (r.exemplarAcross && r.exemplarAcross->generated.empty())
@@ -126,7 +128,7 @@ nlohmann::json absoluteScene(const Scene& s) {
   for (auto& st : j["structures"]) {
     for (const char* k : {"mrep", "label"})
       if (st.contains(k)) abs(st[k]);
-    for (const char* k : {"exemplar", "exemplar_across"})
+    for (const char* k : {"exemplar", "exemplar_across", "exemplar_sheet"})
       if (st["material"].contains(k)) abs(st["material"][k]);
     if (st["material"].contains("regions"))  // per-region exemplars: strings or {"exemplar": ...}
       for (const char* list : {"exemplars", "exemplars_across"})
@@ -254,6 +256,9 @@ void runScene(const RunArgs& a) {
       if (S.material.exemplarAcross)
         mat.across = makeExemplar(*S.material.exemplarAcross, S.material, scene.exemplarSize, seed + 200 + s,
                                   field + ".material.exemplar_across");
+      if (S.material.exemplarSheet)
+        mat.sheet = makeExemplar(*S.material.exemplarSheet, S.material, scene.exemplarSize, seed + 300 + s,
+                                 field + ".material.exemplar_sheet");
     }
     info(a.common, fmt::format("{}: texture", S.name));
     synth::GuidedResult tex = report.stage(S.name + ": texture", [&] {

@@ -39,7 +39,7 @@ struct SynthCli {
   std::vector<int> startFalloffIterations;
   synth::SynthOptions o;
   // guided mode (issue 4): --coords DIR
-  std::string coords, exemplarAcross, orient = "full", init = "random";
+  std::string coords, exemplarAcross, exemplarSheet, orient = "full", init = "random";
   std::vector<float> modelScale;  // --model-scale SU SV SH (Init::Model)
   bool noColourTransfer = false;
   float transitionThreshold = 0.25f;
@@ -115,8 +115,8 @@ int coordsRegionCount(const std::string& dir, const MaskVolume& regions) {
 }
 
 MaterialAtlas materialAtlas(const SynthCli& a, const CoordsDir& cd, synth::GuidedOptions& go) {
-  if (!a.exemplar.empty() || !a.exemplarAcross.empty())
-    fail("--material gives the exemplars of the regions: drop --exemplar and --exemplar-across");
+  if (!a.exemplar.empty() || !a.exemplarAcross.empty() || !a.exemplarSheet.empty())
+    fail("--material gives the exemplars of the regions: drop --exemplar, --exemplar-across and --exemplar-sheet");
   MaterialAtlas m;
   try {
     m.file = synth::loadMaterial(a.material);
@@ -170,6 +170,7 @@ void runGuided(SynthCli& a) {
       fail("--exemplar: the guided mode needs an exemplar (the along-object planes), or --material");
     mat.along = loadExemplar(a.exemplar, "--exemplar");
     if (!a.exemplarAcross.empty()) mat.across = loadExemplar(a.exemplarAcross, "--exemplar-across");
+    if (!a.exemplarSheet.empty()) mat.sheet = loadExemplar(a.exemplarSheet, "--exemplar-sheet");
     mat.transitionThreshold = a.transitionThreshold;
   }
   go.validate();
@@ -180,6 +181,7 @@ void runGuided(SynthCli& a) {
   report.parameters() = {{"coords", a.coords},
                          {"exemplar", a.exemplar},
                          {"exemplar_across", a.exemplarAcross},
+                         {"exemplar_sheet", a.exemplarSheet},
                          {"orient", a.orient},
                          {"init", a.init},
                          {"colour_transfer", go.colourTransfer},
@@ -201,11 +203,11 @@ void runGuided(SynthCli& a) {
   F["synthesis"] = r.engine.toJson();
   F["engine_box"] = r.box;
   if (go.init == synth::Init::Model) F["model_scale"] = r.modelScale;  // --model-scale for another instance
-  synth::OrientationFigures of = report.stage("orientation figure", [&] {
-    return synth::orientationError(r.texture, field.mask, frames.du, frames.dv);
+  const synth::FrameOrientation frameFig = report.stage("orientation figure", [&] {
+    return synth::frameOrientation(r.texture, field.mask, frames.du, frames.dv);
   });
-  F["orientation"] = {{"median_deg", of.medianDegrees}, {"p25_deg", of.p25Degrees}, {"p75_deg", of.p75Degrees},
-                      {"voxels", of.voxels}};
+  const synth::OrientationFigures& of = frameFig.fibre;
+  F["orientation"] = orientationJson(frameFig);
   if (ma) {  // per region: its exemplars and how faithfully the texture draws from them
     const synth::RegionAtlas& at = ma->atlas;
     const auto expected = at.expectedColours();
@@ -255,6 +257,9 @@ void run(SynthCli& a) {
     if (!a.iterations.empty()) a.o.iterations = a.iterations;
     return runGuided(a);
   }
+  if (!a.exemplarAcross.empty() || !a.exemplarSheet.empty())
+    fail("{}: guided mode only (with --coords); a cube takes --exemplar-x/-y/-z",
+         a.exemplarAcross.empty() ? "--exemplar-sheet" : "--exemplar-across");
   synth::SynthOptions& o = a.o;
   o.seed = a.common.seed;
   o.histogramTransfer = !a.noHistogramTransfer;
@@ -437,6 +442,8 @@ void registerSynth(CLI::App& app) {
   sub->add_option("--coords", a->coords, "Guided mode: a folder written by `anatex coords`; the texture follows "
                                          "the structure (writes texture.nii.gz)");
   sub->add_option("--exemplar-across", a->exemplarAcross, "Guided mode: exemplar of the cross-section planes");
+  sub->add_option("--exemplar-sheet", a->exemplarSheet,
+                  "Guided mode: exemplar of the along planes parallel to the medial sheet (du, e_v); default --exemplar");
   sub->add_option("--material", a->material,
                   "Guided mode: a material file (JSON) with one exemplar per region of --coords (docs/synthesis.md); "
                   "replaces --exemplar/--exemplar-across");

@@ -89,4 +89,14 @@ CoordsDir loadCoordsDir(const std::string& dirName, const std::string& flag, boo
   return c;
 }
 
+nlohmann::json orientationJson(const synth::FrameOrientation& f) {
+  auto one = [](const synth::OrientationFigures& o) {
+    return nlohmann::json{{"median_deg", o.medianDegrees}, {"p25_deg", o.p25Degrees}, {"p75_deg", o.p75Degrees},
+                          {"voxels", o.voxels}};
+  };
+  nlohmann::json j = one(f.fibre);
+  j["cross_section"] = one(f.cross);
+  return j;
+}
+
 }  // namespace anatex::cli

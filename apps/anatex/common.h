@@ -6,10 +6,12 @@
 #include <string>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "anatex/coords/coordinate_field.h"
 #include "anatex/coords/frames.h"
 #include "anatex/core/progress.h"
+#include "anatex/synth/guided_metrics.h"
 
 namespace anatex::cli {
 
@@ -44,6 +46,11 @@ struct CoordsDir {
 // missing x2u.nii.gz (run `anatex coords` first)"), or volumes on different grids.
 CoordsDir loadCoordsDir(const std::string& dir, const std::string& flag = "--coords", bool withRegions = false,
                         bool withTransition = false);
+
+// The report's "orientation" figures (synth --coords, metrics --coords): the fibre figure
+// at the top level (median_deg, p25_deg, p75_deg, voxels) and "cross_section"
+// (synth/guided_metrics.h, frameOrientation) as an object of the same fields.
+nlohmann::json orientationJson(const synth::FrameOrientation& f);
 
 // Command registration, one per cmd_*.cpp file.
 void registerPhantom(CLI::App& app);

@@ -93,8 +93,8 @@ ExemplarSpec parseExemplarSpec(const JsonFile& c, const json& j, const std::stri
   e.text = c.getString(j, field);
   if (e.text.rfind("generated:", 0) == 0) {
     e.generated = e.text.substr(10);
-    if (e.generated != "stripes" && e.generated != "blobs")
-      c.bad(field, "unknown generated exemplar \"" + e.text + "\" (generated:stripes, generated:blobs)");
+    if (e.generated != "stripes" && e.generated != "blobs" && e.generated != "ribbons")
+      c.bad(field, "unknown generated exemplar \"" + e.text + "\" (generated:stripes, generated:blobs, generated:ribbons)");
   } else {
     if (e.text.empty()) c.bad(field, "empty path");
     e.path = resolvePath(dir, e.text);

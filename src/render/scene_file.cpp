@@ -37,7 +37,8 @@ fs::path resolve(const fs::path& dir, const std::string& p) { return resolvePath
 
 SceneMaterial parseMaterial(const Ctx& c, const json& j, const std::string& field, const fs::path& dir) {
   expectObject(c, j, field,
-               {"exemplar", "exemplar_across", "colour", "period", "orient", "colour_transfer", "regions"});
+               {"exemplar", "exemplar_across", "exemplar_sheet", "colour", "period", "orient", "colour_transfer",
+                "regions"});
   SceneMaterial m;
   const bool regionExemplars = j.contains("regions") && j["regions"].is_object() && j["regions"].contains("exemplars");
   if (j.contains("exemplar") && regionExemplars)
@@ -48,6 +49,10 @@ SceneMaterial parseMaterial(const Ctx& c, const json& j, const std::string& fiel
     c.bad(sub(field, "exemplar"), "missing (an image path or generated:stripes/blobs)");
   if (j.contains("exemplar_across"))
     m.exemplarAcross = parseExemplarSpec(c, j["exemplar_across"], sub(field, "exemplar_across"), dir);
+  if (j.contains("exemplar_sheet")) {
+    if (regionExemplars) c.bad(sub(field, "exemplar_sheet"), "not used with regions.exemplars");
+    m.exemplarSheet = parseExemplarSpec(c, j["exemplar_sheet"], sub(field, "exemplar_sheet"), dir);
+  }
   ExemplarLook look{m.colour, m.period};
   parseExemplarLook(c, j, field, look);
   m.colour = look.colour;
@@ -417,6 +422,7 @@ void Scene::validate() const {
             fmt::format("the structure ({}) does not overlap the CT {} ({})", boxText(box), ctText, boxText(*ctBox)));
     checkExemplarFile(c, S.material.exemplar, f + ".material.exemplar");
     if (S.material.exemplarAcross) checkExemplarFile(c, *S.material.exemplarAcross, f + ".material.exemplar_across");
+    if (S.material.exemplarSheet) checkExemplarFile(c, *S.material.exemplarSheet, f + ".material.exemplar_sheet");
     for (const auto& r : S.material.regionExemplars) synth::checkRegionExemplarFiles(c, r);
   }
   for (std::size_t k = 0; k < render.clip.size(); ++k) {

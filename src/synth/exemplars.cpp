@@ -70,4 +70,35 @@ Image2D blobExemplar(int size, double period, RGB8 tint, std::uint64_t seed) {
   return img;
 }
 
+Image2D ribbonExemplar(int size, double period, double aspect, RGB8 tint, std::uint64_t seed) {
+  checkArgs(size, period);
+  if (!(aspect >= 1 && aspect * period <= size)) fail("exemplar: aspect must be in [1, size / period] (got {})", aspect);
+  Image2D img(size, size, 3);
+  // rows of cells `period` apart (image y), each cell aspect x period long (image x);
+  // alternate rows shifted by half a cell, centres jittered; toroidal, so it tiles
+  const int ny = std::max(1, static_cast<int>(std::round(size / period)));
+  const int nx = std::max(1, static_cast<int>(std::round(size / (period * aspect))));
+  const double cy = static_cast<double>(size) / ny, cx = static_cast<double>(size) / nx;
+  std::vector<Vec2> centres;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i)
+      centres.emplace_back((i + 0.5 * (j % 2) + 0.5 + 0.4 * (uniform01(seed, 7, i, j) - 0.5)) * cx,
+                           (j + 0.5 + 0.3 * (uniform01(seed, 8, i, j) - 0.5)) * cy);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      double best = 1e30;
+      for (const auto& c : centres) {
+        double dx = std::abs(x - c[0]), dy = std::abs(y - c[1]);
+        dx = std::min(dx, size - dx) / cx;
+        dy = std::min(dy, size - dy) / cy;
+        best = std::min(best, std::hypot(dx, dy));
+      }
+      double r = best / 0.45;
+      double lum = r < 1 ? 0.95 - 0.25 * r * r : 0.45;
+      lum += 0.06 * (uniform01(seed, 9, x, y) - 0.5);
+      for (int c = 0; c < 3; ++c) img.at(x, y, c) = shade(lum, tint[c]);
+    }
+  return img;
+}
+
 }  // namespace anatex::synth

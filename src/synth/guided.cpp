@@ -267,11 +267,15 @@ GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames
       for (auto [q, m] : fill) has[q] = 1;
     }
   }
-  // exemplars: x slice (cross-section) <- across, y and z slices <- along
+  // exemplars: x slice (cross-section) <- across, y slice (du, n3) <- along, z slice
+  // (du, e_v) <- sheet (default along)
   Exemplar along{mat.along, std::nullopt, mat.transition};
   Image2D acrossImg = mat.across ? *mat.across : mat.along;
   if (mat.across && opt.colourTransfer) acrossImg = transferColours(acrossImg, mat.along);
   Exemplar across{acrossImg, std::nullopt, mat.transition};
+  Exemplar sheet{mat.sheet && opt.colourTransfer ? transferColours(*mat.sheet, mat.along)
+                                                 : mat.sheet.value_or(Image2D{}),
+                 std::nullopt, mat.transition};
   Guidance gd;
   gd.mask = &cmask;
   if (project) gd.projectedDirection = &cproj;
@@ -291,7 +295,7 @@ GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames
   GuidedResult res;
   res.box = box;
   res.modelScale = modelScale;
-  res.engine = synthesize({&across, &along, &along}, so, gd, progress);
+  res.engine = synthesize({&across, &along, mat.sheet ? &sheet : &along}, so, gd, progress);
   res.texture = Volume<RGB8>(g, RGB8{0, 0, 0});
   for (std::size_t n = 0; n < g.voxelCount(); ++n) {
     if (!field.mask[n]) continue;

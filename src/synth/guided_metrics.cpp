@@ -80,8 +80,39 @@ MaskVolume erode(const MaskVolume& m, int steps) {
 
 }  // namespace
 
-OrientationFigures orientationError(const Volume<RGB8>& tex, const MaskVolume& mask, const Volume<Vec3f>& du,
-                                    const Volume<Vec3f>& dv, double sigma, int erosion) {
+namespace {
+OrientationFigures quartiles(std::vector<double> angles) {
+  OrientationFigures out;
+  out.voxels = angles.size();
+  if (angles.empty()) return out;
+  auto q = [&](double p) {
+    std::vector<double> v = angles;
+    std::size_t k = static_cast<std::size_t>(p * (v.size() - 1));
+    std::nth_element(v.begin(), v.begin() + k, v.end());
+    return v[k];
+  };
+  out.medianDegrees = q(0.5);
+  out.p25Degrees = q(0.25);
+  out.p75Degrees = q(0.75);
+  return out;
+}
+
+// The angle in [0, 90] degrees between the least-variation eigenvector of J restricted to
+// the plane [a b] (orthonormal) and a; < 0 where J has no structure in that plane.
+double planeAngle(const Mat3& T, const Vec3& a, const Vec3& b) {
+  Eigen::Matrix<double, 3, 2> P;
+  P.col(0) = a;
+  P.col(1) = b;
+  Eigen::Matrix2d J2 = P.transpose() * T * P;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(J2);
+  if (es.eigenvalues()[1] <= 1e-9) return -1;
+  Eigen::Vector2d dir = es.eigenvectors().col(0);  // smallest eigenvalue: along the structure
+  return std::acos(std::min(1.0, std::abs(dir[0]))) * 180.0 / M_PI;
+}
+}  // namespace
+
+FrameOrientation frameOrientation(const Volume<RGB8>& tex, const MaskVolume& mask, const Volume<Vec3f>& du,
+                                  const Volume<Vec3f>& dv, double sigma, int erosion) {
   const Grid& g = tex.grid;
   if (!sameGrid(g, mask.grid) || !sameGrid(g, du.grid) || !sameGrid(g, dv.grid))
     fail("orientation: texture, mask and frame volumes must share one grid");
@@ -104,7 +135,7 @@ OrientationFigures orientationError(const Volume<RGB8>& tex, const MaskVolume& m
   });
   maskedBlur(J, mask, sigma);
   MaskVolume inner = erode(mask, erosion);
-  std::vector<double> angles;
+  std::vector<double> fibre, cross;
   for (std::size_t n = 0; n < g.voxelCount(); ++n) {
     if (!inner[n]) continue;
     Vec3 a = toVec3(du[n]), b = toVec3(dv[n]);
@@ -112,28 +143,22 @@ OrientationFigures orientationError(const Volume<RGB8>& tex, const MaskVolume& m
     Mat3 T;
     const auto& q = J[n];
     T << q[0], q[1], q[2], q[1], q[3], q[4], q[2], q[4], q[5];
-    Eigen::Matrix<double, 3, 2> P;
-    P.col(0) = a;
-    P.col(1) = b;
-    Eigen::Matrix2d J2 = P.transpose() * T * P;
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(J2);
-    Eigen::Vector2d fibre = es.eigenvectors().col(0);  // smallest eigenvalue: along the fibres
-    if (es.eigenvalues()[1] <= 1e-9) continue;           // no structure
-    angles.push_back(std::acos(std::min(1.0, std::abs(fibre[0]))) * 180.0 / M_PI);
+    const double f = planeAngle(T, a, b);
+    if (f >= 0) fibre.push_back(f);
+    // the cross-section plane: e_v = dv made orthogonal to du, and du x e_v
+    const Vec3 au = a.normalized();
+    Vec3 ev = b - b.dot(au) * au;
+    if (ev.norm() < 1e-6) continue;
+    ev.normalize();
+    const double c = planeAngle(T, ev, au.cross(ev));
+    if (c >= 0) cross.push_back(c);
   }
-  OrientationFigures out;
-  out.voxels = angles.size();
-  if (angles.empty()) return out;
-  auto q = [&](double p) {
-    std::vector<double> v = angles;
-    std::size_t k = static_cast<std::size_t>(p * (v.size() - 1));
-    std::nth_element(v.begin(), v.begin() + k, v.end());
-    return v[k];
-  };
-  out.medianDegrees = q(0.5);
-  out.p25Degrees = q(0.25);
-  out.p75Degrees = q(0.75);
-  return out;
+  return {quartiles(std::move(fibre)), quartiles(std::move(cross))};
+}
+
+OrientationFigures orientationError(const Volume<RGB8>& tex, const MaskVolume& mask, const Volume<Vec3f>& du,
+                                    const Volume<Vec3f>& dv, double sigma, int erosion) {
+  return frameOrientation(tex, mask, du, dv, sigma, erosion).fibre;
 }
 
 namespace {
@@ -230,7 +255,7 @@ std::vector<double> regionFidelity(const Volume<RGB8>& tex, const MaskVolume& re
       for (int dj = -1; dj <= 1; ++dj)
         for (int di = -1; di <= 1; ++di) {
           int a = i + di, b = j + dj, c = k + dk;
-          if (!g.contains(a, b, c) || regions.at(a, b, c) == 0) continue;
+          if (!g.contains(a, b, c) || regions.at(a, b, c) != r) continue;
           const RGB8& p = tex.at(a, b, c);
           m += Vec3(p[0], p[1], p[2]);
           ++cnt;

@@ -371,6 +371,8 @@ Image2D makeExemplar(const ExemplarSpec& e, const ExemplarLook& look, int size, 
                      const std::string& field) {
   if (e.generated == "stripes") return stripeExemplar(size, look.period, look.colour, seed);
   if (e.generated == "blobs") return blobExemplar(size, look.period, look.colour, seed);
+  if (e.generated == "ribbons")  // bundles 3 periods long, or as long as the exemplar allows
+    return ribbonExemplar(size, look.period, std::clamp(size / look.period, 1.0, 3.0), look.colour, seed);
   try {
     return readImage2D(e.path, 3);
   } catch (const Error& err) {

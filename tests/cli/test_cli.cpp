@@ -618,7 +618,10 @@ TEST_F(Cli, MetricsOfGuidedTexturesReportOrientationRegionsAndCorrespondence) {
   expectWellFormedReport(ma, "metrics", 1);
   const json& F = ma["figures"];
   ASSERT_TRUE(F.contains("orientation")) << F.dump();
-  for (const char* k : {"median_deg", "p25_deg", "p75_deg", "voxels"}) EXPECT_TRUE(F["orientation"].contains(k)) << k;
+  for (const char* k : {"median_deg", "p25_deg", "p75_deg", "voxels"}) {
+    EXPECT_TRUE(F["orientation"].contains(k)) << k;
+    EXPECT_TRUE(F["orientation"].contains("cross_section") && F["orientation"]["cross_section"].contains(k)) << k;
+  }
   const double full = F["orientation"]["median_deg"].get<double>();
   EXPECT_GT(F["orientation"]["voxels"].get<int>(), 500);
   EXPECT_LE(F["orientation"]["p25_deg"].get<double>(), full);
@@ -685,6 +688,34 @@ TEST_F(Cli, MetricsOfGuidedTexturesReportOrientationRegionsAndCorrespondence) {
               full, none, F["orientation"]["voxels"].get<int>(), mab["figures"]["correspondence"].get<double>(),
               F["regions"][0]["fidelity"].get<double>(), F["regions"][1]["fidelity"].get<double>(),
               F["regions"][2]["fidelity"].get<double>());
+}
+
+// The sheet planes' exemplar (--exemplar-sheet) is taken, recorded and used: the texture
+// differs from the one with --exemplar on all along planes. The per-plane exemplars are
+// guided-mode flags: a cube refuses them with one line naming the flag.
+TEST_F(Cli, SynthExemplarSheetIsAGuidedModeFlag) {
+  guidedCoords();
+  writeGuidedExemplars(dir_);
+  anatex::writePng(dir_ / "ribbons.png", anatex::synth::ribbonExemplar(64, 4, 3, {210, 100, 90}, 2));
+  anatex::writePng(dir_ / "wide.png", anatex::synth::stripeExemplar(64, 12, {200, 90, 80}, 3));
+  const std::vector<std::string> base = {"synth", "--coords", "c", "--exemplar", "stripes.png", "--exemplar-across",
+                                         "ribbons.png", "--quiet"};
+  auto run = [&](std::vector<std::string> extra, const std::string& out) {
+    std::vector<std::string> args = base;
+    args.insert(args.end(), extra.begin(), extra.end());
+    args.insert(args.end(), {"--out", out});
+    return anatex(args);
+  };
+  Result r = run({"--exemplar-sheet", "wide.png"}, "s");
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  ASSERT_EQ(run({}, "p").rc, 0);
+  EXPECT_EQ(readReport(dir_ / "s" / "report.json")["parameters"].value("exemplar_sheet", ""), "wide.png");
+  EXPECT_NE(readText(dir_ / "s" / "texture.nii.gz"), readText(dir_ / "p" / "texture.nii.gz"));
+  const fs::path out = preparedOut();
+  expectCleanFailure(run({"--exemplar-sheet", "missing.png"}, "bad"), {"--exemplar-sheet", "missing.png"}, {});
+  expectCleanFailure(anatex({"synth", "--exemplar", "stripes.png", "--exemplar-across", "ribbons.png", "--size",
+                             "16", "--out", out.string(), "--quiet"}),
+                     {"--exemplar-across", "--coords"}, out);
 }
 
 TEST_F(Cli, MetricsOfGuidedTexturesBadInputsFailCleanly) {

@@ -288,6 +288,9 @@ TEST_F(RunScene, WrongTypeIsRefusedNamingTheField) {
   s = goodScene();
   s["structures"][0]["colour"] = {1, 2, 3};
   expectRefused(s, {"structures[0].colour: unknown field"});
+  s = goodScene();
+  s["structures"][1]["material"]["exemplar_sheet"] = "generated:waves";
+  expectRefused(s, {"structures[1].material.exemplar_sheet", "generated:waves", "generated:ribbons"});
 }
 
 TEST_F(RunScene, AbsentLabelValueIsRefusedListingTheValuesPresent) {
@@ -341,6 +344,15 @@ TEST(SceneFile, DefaultsAndResolvedPaths) {
   EXPECT_EQ(s.render.width, 512);
   EXPECT_EQ(s.exemplarSize, 64);
   EXPECT_TRUE(s.ct.empty());
+  EXPECT_FALSE(s.structures[0].material.exemplarSheet.has_value());
+  // per-plane exemplars: exemplar_sheet resolved like the others; generated:ribbons
+  const json k = json::parse(R"({"structures": [{"name": "a", "label": "l.nii.gz", "value": 1,
+      "material": {"exemplar": "generated:stripes", "exemplar_across": "generated:ribbons",
+                   "exemplar_sheet": "ex/sheet.png"}}]})");
+  const anatex::Scene t = anatex::parseScene(k, "/d/scene.json");
+  ASSERT_TRUE(t.structures[0].material.exemplarSheet.has_value());
+  EXPECT_EQ(t.structures[0].material.exemplarSheet->path, fs::path("/d/ex/sheet.png"));
+  EXPECT_EQ(t.structures[0].material.exemplarAcross->generated, "ribbons");
 }
 
 // ------------------------------------------------------------------ TotalSegmentator

@@ -1,6 +1,7 @@
 // Colour transfer, generated exemplars and the guided-texture figures.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "anatex/core/error.h"
@@ -47,6 +48,38 @@ TEST(Orientation, StripesAlongDuScoreNearZeroAndAcrossNearNinety) {
   Volume<RGB8> tilted = stripes(g, Vec3(-std::sin(a), std::cos(a), 0), 6.0);
   OrientationFigures t = orientationError(tilted, mask, constant(g, {1, 0, 0}), constant(g, {0, 1, 0}));
   EXPECT_NEAR(t.medianDegrees, 30.0, 3.0);
+}
+
+// Flattened bundles along du = x: luminance varies strongly along z (period 5) and weakly
+// along y (period 13), so the fibres run along x and the cross-section's structure is long
+// along y. With dv = y the frame fits (cross-section error ~0); turning dv about du turns
+// the expected cross-section direction, and the figure follows the roll.
+TEST(Orientation, CrossSectionFigureMeasuresTheRollAboutDu) {
+  Grid g = cube(24);
+  MaskVolume mask(g, 1);
+  Volume<RGB8> tex(g);
+  for (std::size_t n = 0; n < g.voxelCount(); ++n) {
+    auto [i, j, k] = g.unlinear(n);
+    double l = 128 + 60 * std::sin(6.283185307 * k / 5.0) + 40 * std::sin(6.283185307 * j / 13.0);
+    auto b = static_cast<std::uint8_t>(std::clamp(l, 0.0, 255.0));
+    tex[n] = {b, b, b};
+  }
+  const Volume<Vec3f> du = constant(g, {1, 0, 0});
+  FrameOrientation fit = frameOrientation(tex, mask, du, constant(g, {0, 1, 0}));
+  EXPECT_GT(fit.cross.voxels, 1000u);
+  EXPECT_LT(fit.fibre.medianDegrees, 3.0);
+  EXPECT_LT(fit.cross.medianDegrees, 3.0);
+  // the fibre figure is the same function
+  EXPECT_DOUBLE_EQ(orientationError(tex, mask, du, constant(g, {0, 1, 0})).medianDegrees, fit.fibre.medianDegrees);
+  // rolled by 90 degrees: the fibres still run along du, the cross-section is across
+  FrameOrientation rolled = frameOrientation(tex, mask, du, constant(g, {0, 0, 1}));
+  EXPECT_LT(rolled.fibre.medianDegrees, 3.0);
+  EXPECT_GT(rolled.cross.medianDegrees, 85.0);
+  // rolled by 30 degrees (dv need not be orthogonal to du: it is made so)
+  const double a = 30 * M_PI / 180;
+  FrameOrientation r30 = frameOrientation(
+      tex, mask, du, constant(g, {0.3f, static_cast<float>(std::cos(a)), static_cast<float>(std::sin(a))}));
+  EXPECT_NEAR(r30.cross.medianDegrees, 30.0, 4.0);
 }
 
 TEST(Orientation, GridMismatchIsRefused) {
@@ -99,6 +132,28 @@ TEST(RegionFidelity, EachRegionDrawnFromItsOwnColourScoresOne) {
   EXPECT_LT(f[0], 0.05);
 }
 
+// A layer one voxel thick between two others: a texture that switches colours exactly at
+// the region borders draws every region from its own colour. The block mean takes only
+// the region's own voxels; over all voxels it would mix the three colours in the layer.
+TEST(RegionFidelity, ThinLayerWithExactBordersScoresOne) {
+  Grid g = cube(13);
+  MaskVolume regions(g, 0);
+  Volume<RGB8> tex(g);
+  std::vector<ColourStats> expect(3);
+  expect[0].mean = Vec3(200, 60, 60);
+  expect[1].mean = Vec3(60, 60, 200);
+  expect[2].mean = Vec3(60, 200, 60);
+  for (auto& e : expect) e.sd = Vec3::Constant(10);
+  for (std::size_t n = 0; n < g.voxelCount(); ++n) {
+    auto [i, j, k] = g.unlinear(n);
+    regions[n] = i < 6 ? 1 : i == 6 ? 2 : 3;
+    Vec3 c = expect[regions[n] - 1].mean + Vec3::Constant(10 * (uniform01(4, n) - 0.5));
+    tex[n] = {static_cast<std::uint8_t>(c[0]), static_cast<std::uint8_t>(c[1]), static_cast<std::uint8_t>(c[2])};
+  }
+  const auto f = regionFidelity(tex, regions, expect);
+  for (int r = 0; r < 3; ++r) EXPECT_DOUBLE_EQ(f[r], 1.0) << "region " << r + 1;
+}
+
 TEST(ColourTransfer, MatchesTheTargetsStatisticsAndKeepsTheSourcesStructure) {
   Image2D src = stripeExemplar(64, 8, {220, 120, 110}, 1);
   Image2D dst = blobExemplar(64, 12, {110, 130, 230}, 2);
@@ -122,6 +177,21 @@ TEST(ColourTransfer, MatchesTheTargetsStatisticsAndKeepsTheSourcesStructure) {
   EXPECT_GT(sxy / std::sqrt(sxx * syy), 0.9);
   Image2D gray(8, 8, 1, 100);
   EXPECT_THROW(transferColours(gray, dst), anatex::Error);
+}
+
+TEST(Exemplars, RibbonsAreLongAlongXAndAreDeterministic) {
+  Image2D a = ribbonExemplar(64, 5, 3, {255, 255, 255}, 5), b = ribbonExemplar(64, 5, 3, {255, 255, 255}, 5);
+  EXPECT_EQ(a.pixels, b.pixels);
+  EXPECT_NE(a.pixels, ribbonExemplar(64, 5, 3, {255, 255, 255}, 6).pixels);
+  double vx = 0, vy = 0;
+  for (int y = 0; y + 1 < 64; ++y)
+    for (int x = 0; x + 1 < 64; ++x) {
+      vx += std::pow(a.at(x + 1, y, 0) - a.at(x, y, 0), 2);
+      vy += std::pow(a.at(x, y + 1, 0) - a.at(x, y, 0), 2);
+    }
+  EXPECT_GT(vy, 2 * vx);  // cells 3x longer than wide: the luminance changes faster across them
+  EXPECT_THROW(ribbonExemplar(64, 5, 0.5, {1, 1, 1}, 1), anatex::Error);
+  EXPECT_THROW(ribbonExemplar(64, 5, 20, {1, 1, 1}, 1), anatex::Error);
 }
 
 TEST(Exemplars, StripesRunAlongXAndAreDeterministic) {

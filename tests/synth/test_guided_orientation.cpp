@@ -12,8 +12,11 @@
 using namespace anatex;
 
 namespace {
-// tubeHalf > 0: the mask is the tube |p.dtau| < tubeHalf/2, |p.dv| < tubeHalf along du
-double fibreError(const Vec3& du, const Vec3& dv, synth::Orient orient, double tubeHalf = 0) {
+// tubeHalf > 0: the mask is the tube |p.dtau| < tubeHalf/2, |p.dv| < tubeHalf along du.
+// ribbons: the across exemplar is oriented (flattened bundles long along its image x)
+// instead of round blobs, and the sheet planes (du, e_v) see the bundles' length.
+synth::FrameOrientation frameError(const Vec3& du, const Vec3& dv, synth::Orient orient, double tubeHalf = 0,
+                                   bool ribbons = false) {
   Grid g;
   g.size = {40, 40, 40};
   CoordinateField f;
@@ -42,12 +45,18 @@ double fibreError(const Vec3& du, const Vec3& dv, synth::Orient orient, double t
       }
   synth::GuidedMaterial mat;
   mat.along = synth::stripeExemplar(64, 8, {220, 220, 220}, 1);
-  mat.across = synth::blobExemplar(64, 8, {220, 220, 220}, 2);
+  mat.across = ribbons ? synth::ribbonExemplar(64, 6, 3, {220, 220, 220}, 2)
+                       : synth::blobExemplar(64, 8, {220, 220, 220}, 2);
+  // the ribbons' profile along e_v: their length, 3 x 6 px
+  if (ribbons) mat.sheet = synth::stripeExemplar(64, 18, {220, 220, 220}, 3);
   synth::GuidedOptions go;
   go.orient = orient;
   go.synth.exemplarSize = 64;
   synth::GuidedResult r = synth::synthesizeGuided(f, fr, nullptr, mat, go);
-  return synth::orientationError(r.texture, f.mask, fr.du, fr.dv).medianDegrees;
+  return synth::frameOrientation(r.texture, f.mask, fr.du, fr.dv);
+}
+double fibreError(const Vec3& du, const Vec3& dv, synth::Orient orient, double tubeHalf = 0) {
+  return frameError(du, dv, orient, tubeHalf).fibre.medianDegrees;
 }
 }  // namespace
 
@@ -72,4 +81,23 @@ TEST(GuidedOrientation, FibresFollowAThinObliqueTube) {
   EXPECT_LT(full, 30.0);
   EXPECT_LT(full, 0.5 * none);
   EXPECT_GT(none, 30.0);
+}
+
+// What `full` adds to `du` (paper fig. 6a): the roll about du. With an oriented
+// cross-section (ribbons long along e_v = dv), `full` lays the ribbons along dv, while
+// `du`'s smallest rotation from the grid's x axis leaves them at an arbitrary roll: here
+// about 75 degrees from dv (du = (1, 1, 1)/sqrt 3 takes the grid's y axis to
+// (-0.58, 0.79, -0.21)). Both set the fibres along du.
+TEST(GuidedOrientation, FullAlsoOrientsTheCrossSectionAndDuDoesNot) {
+  const Vec3 du = Vec3(1, 1, 1).normalized(), dv = Vec3(-1, 0, 1).normalized();
+  const synth::FrameOrientation full = frameError(du, dv, synth::Orient::Full, 0, true);
+  const synth::FrameOrientation onlyDu = frameError(du, dv, synth::Orient::Du, 0, true);
+  std::printf("oblique frame, ribbons across: median fibre / cross-section error: full %.1f / %.1f deg, du %.1f / %.1f "
+              "deg\n",
+              full.fibre.medianDegrees, full.cross.medianDegrees, onlyDu.fibre.medianDegrees, onlyDu.cross.medianDegrees);
+  EXPECT_LT(full.fibre.medianDegrees, 20.0);
+  EXPECT_LT(onlyDu.fibre.medianDegrees, 15.0);
+  EXPECT_LT(full.cross.medianDegrees, 25.0);
+  EXPECT_GT(onlyDu.cross.medianDegrees, 45.0);
+  EXPECT_LT(full.cross.medianDegrees, onlyDu.cross.medianDegrees - 30.0);
 }

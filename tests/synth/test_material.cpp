@@ -221,30 +221,35 @@ TEST(RegionAtlas, LayoutKeepsEveryCandidateNeighbourhoodInsideOneTile) {
   testutil::expectError([&] { synth::regionAtlas(ex, {}, small); }, "--exemplar-size");
 }
 
-// Deep inside each region only its exemplar is drawn, and the regions meet smoothly.
-//  * Fidelity: synth::regionFidelity against each tile's colour statistics, over the
-//    voxels outside the transition bands (regionsOutsideBands: there eq. 2 allows only
-//    the region's own tile): >= 0.98 for every region. Over whole regions (reported, and
-//    >= 0.8): inside a band both tiles are allowed by design, so a smooth transition
-//    colours about half of a band's voxels from the neighbouring region.
+// Each region draws from its own exemplar, and the regions meet smoothly.
+//  * Fidelity: synth::regionFidelity (each voxel's 3 x 3 x 3 mean over its own region's
+//    voxels, nearest tile colour) against each tile's colour statistics: >= 0.98 for every
+//    region, over the whole region and over the voxels outside the transition bands
+//    (regionsOutsideBands: there eq. 2 allows only the region's own tile). Inside a band
+//    both tiles are allowed, and the dithering draws up to half of a band voxel's
+//    neighbourhood from the other region, so the whole-region figure falls as the band
+//    widens (docs/synthesis.md, "Materials": 0.984 for the inner layer at width 0.06,
+//    0.971 at 0.1): the test uses 0.06, the widest of 0.04 / 0.06 / 0.08 / 0.1 that keeps 0.98 on the 0.2-thick
+//    inner layer.
 //  * Smoothness: mean luminance of the voxels in tau bins of 0.01; the largest change
 //    between adjacent bins across each threshold's band is at most 0.5 of the change
 //    between the two regions' plateaus (the transition is spread over several bins), and
 //    at most 0.75 of the same figure in a control with a hard switch (transition width
 //    0.002: s_t is a step, the tiles switch at the threshold).
 TEST(RegionAtlas, MandibleRegionsDrawTheirOwnExemplarsAndMeetSmoothly) {
-  const MaterialRun smooth = runMaterial(0.1, "smooth (transition width 0.1)");
+  const double width = 0.06;
+  const MaterialRun smooth = runMaterial(width, "smooth (transition width 0.06)");
   const MaterialRun hard = runMaterial(0.002, "hard switch (transition width 0.002)");
   printProfile(smooth, "smooth");
   printProfile(hard, "hard");
   const char* names[3] = {"marrow", "inner", "outer"};
   for (int r = 0; r < 3; ++r) {
     EXPECT_GE(smooth.fidelityOutsideBands[r], 0.98) << names[r];
-    EXPECT_GE(smooth.fidelity[r], 0.8) << names[r];
+    EXPECT_GE(smooth.fidelity[r], 0.98) << names[r];
   }
   const double thresholds[2] = {0.5, 0.7};
   for (int k = 0; k < 2; ++k) {
-    const double js = largestJump(smooth, thresholds[k], 0.1, k), jh = largestJump(hard, thresholds[k], 0.1, k);
+    const double js = largestJump(smooth, thresholds[k], width, k), jh = largestJump(hard, thresholds[k], width, k);
     std::printf("threshold %.1f: plateaus L %.0f -> %.0f; largest jump between 0.01 bins / plateau change: smooth "
                 "%.2f, hard %.2f\n",
                 thresholds[k], smooth.plateauL[k], smooth.plateauL[k + 1], js, jh);
@@ -253,6 +258,11 @@ TEST(RegionAtlas, MandibleRegionsDrawTheirOwnExemplarsAndMeetSmoothly) {
   }
   // Figures for the docs (synth/material.h): set ANATEX_MATERIAL_EXPERIMENTS=1.
   if (std::getenv("ANATEX_MATERIAL_EXPERIMENTS")) {
+    for (double w : {0.04, 0.08, 0.1}) {
+      const MaterialRun m = runMaterial(w, "transition width " + std::to_string(w));
+      for (int k = 0; k < 2; ++k)
+        std::printf("width %.2f, threshold %.1f: largest jump %.2f\n", w, thresholds[k], largestJump(m, thresholds[k], w, k));
+    }
     const MaterialRun plain = runMaterial(0.1, "not dithered", false);
     printProfile(plain, "not dithered");
     for (int k = 0; k < 2; ++k)

@@ -50,7 +50,7 @@ struct JsonFile {
 struct ExemplarSpec {
   std::string text;              // as written
   std::filesystem::path path;    // resolved image path (empty for generated ones)
-  std::string generated;         // "stripes" or "blobs" (empty for files)
+  std::string generated;         // "stripes", "blobs" or "ribbons" (empty for files)
 };
 
 // The look of generated exemplars: "colour" [r, g, b] (ints 0..255) and "period" (px, a

@@ -40,6 +40,7 @@ using SceneExemplar = ExemplarSpec;
 struct SceneMaterial {
   SceneExemplar exemplar;                       // "exemplar" (required unless regions.exemplars)
   std::optional<SceneExemplar> exemplarAcross;  // "exemplar_across"
+  std::optional<SceneExemplar> exemplarSheet;   // "exemplar_sheet": the (du, e_v) planes (synth/guided.h)
   RGB8 colour{200, 110, 100};                   // "colour": tint of generated exemplars
   double period = 8;                            // "period": px, of generated exemplars
   std::string orient = "full";                  // "orient": "full", "du" or "none"

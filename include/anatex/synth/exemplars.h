@@ -5,6 +5,10 @@
 //    `period` px, with seeded per-fibre brightness and a little waviness; RGB in `tint`.
 //  * blobs: round cells of radius about `period`/2 on a darker matrix (a cross-section
 //    of fibres, or gland tissue), RGB in `tint`.
+//  * ribbons: cells `period` px across (image y) and `aspect` x `period` long (image x),
+//    in staggered rows on a darker matrix: the cross-section of flattened fibre bundles,
+//    an oriented cross-section (`--exemplar-across`; `--orient full` lays image x along
+//    the model's e_v). aspect in [1, size / period].
 #include <cstdint>
 
 #include "anatex/core/image2d.h"
@@ -14,5 +18,6 @@ namespace anatex::synth {
 
 Image2D stripeExemplar(int size, double period, RGB8 tint, std::uint64_t seed);
 Image2D blobExemplar(int size, double period, RGB8 tint, std::uint64_t seed);
+Image2D ribbonExemplar(int size, double period, double aspect, RGB8 tint, std::uint64_t seed);
 
 }  // namespace anatex::synth

@@ -22,12 +22,17 @@
 //   project2d: Chen et al. 2009's per-slice 2-D rotation: each axis-aligned slice turns
 //          in its own plane so that its columns follow du's projection onto it
 //          (Guidance::projectedDirection); the slices' normals stay the grid axes.
-// Exemplar mapping under R_w: the slice orthogonal to du (the cross-section, spanned by
-// dv and dtau) uses `across`; the two slices containing du use `along`, with the
-// exemplar's columns (image x) running along du. So an exemplar whose fibres run along
+// Exemplar mapping under R_w = [du, e_v, n3]: the slice orthogonal to du (the
+// cross-section, spanned by e_v and n3) uses `across`, its image x along e_v and y along
+// n3; the two slices containing du use `along`, with the exemplar's columns (image x)
+// running along du (image y along n3, resp. e_v). So an exemplar whose fibres run along
 // image x gives fibres along the structure, and `across` (round blobs) shows on cuts
-// through it (section 5.4).
-// Colour transfer (section 5.4): `across` is recoloured to `along`'s colour statistics
+// through it (section 5.4). `sheet`, when given, replaces `along` on the slice orthogonal
+// to n3 (spanned by du and e_v, parallel to the medial sheet): with one `along` for both
+// slices containing du the cross-section's profiles along e_v and n3 must look alike, so
+// an oriented cross-section (bundles flattened along e_v, layers parallel to the sheet)
+// needs its own exemplar there (the profile along e_v).
+// Colour transfer (section 5.4): `across` and `sheet` are recoloured to `along`'s colour statistics
 // (Reinhard et al. 2001, synth/colour_transfer.h) unless colourTransfer is false.
 // Materials (section 5.3, eq. 2): when `transition` images are given with the exemplars,
 // an exemplar pixel p is a candidate at voxel w only when |s_t(w) - e_t(p)| < threshold,
@@ -62,6 +67,7 @@ std::string toString(Orient o);
 struct GuidedMaterial {
   Image2D along;                         // exemplar of the planes containing du
   std::optional<Image2D> across;         // exemplar of the cross-section planes (default: along)
+  std::optional<Image2D> sheet;          // exemplar of the (du, e_v) planes (default: along)
   std::optional<FloatImage> transition;  // e_t for `along` (and `across`, same size), values in [0, 1]
   float transitionThreshold = 0.25f;
 };

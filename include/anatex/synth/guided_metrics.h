@@ -12,9 +12,13 @@
 //   each voxel of A (every `stride`-th), the voxel of B nearest in (u, v, tau); the Pearson
 //   correlation of their luminances. About 0 for independent textures, 1 for identical
 //   ones in model space.
-// regions: per region r, the fraction of its voxels whose local colour (3x3x3 in-mask mean)
-//   is nearer (in units of the regions' pooled standard deviation) to the colour mean of
-//   the exemplar region r should draw from than to any other region's.
+// regions: per region r, the fraction of its voxels whose local colour (the mean over the
+//   voxels of region r in the 3x3x3 block around it) is nearer (in units of the regions'
+//   pooled standard deviation) to the colour mean of the exemplar region r should draw
+//   from than to any other region's. Only the region's own voxels are averaged, so a
+//   texture that switches tiles exactly at the region border scores 1 even on layers 2-3
+//   voxels thick (a block mean over all mask voxels mixed the neighbouring region in:
+//   0.94 for such a texture's 0.9 mm inner bone layer at 0.25 mm).
 #include <cstddef>
 #include <vector>
 
@@ -30,6 +34,21 @@ struct OrientationFigures {
 };
 OrientationFigures orientationError(const Volume<RGB8>& texture, const MaskVolume& mask, const Volume<Vec3f>& du,
                                     const Volume<Vec3f>& dv, double sigma = 2.0, int erosion = 2);
+
+// The fibre figure above, and the cross-section's (the roll about du):
+//  cross: the least-variation eigenvector of J in the cross-section plane
+//         [e_v, du x e_v] (e_v = dv made orthogonal to du) against e_v, in [0, 90]
+//         degrees. It measures an exemplar whose cross-section is oriented (ribbons,
+//         lamellae: `--exemplar-across` long along its image x, which `--orient full` maps
+//         to e_v); for round bundles it is noise (the cross-section has no direction).
+// Voxels without structure in a plane (J's larger eigenvalue there <= 1e-9) are left out
+// of that figure. Together the two figures tell the modes apart: `du` and `project2d` set
+// the fibres (fibre figure) but not the roll (cross figure), `none` neither, `full` both.
+struct FrameOrientation {
+  OrientationFigures fibre, cross;
+};
+FrameOrientation frameOrientation(const Volume<RGB8>& texture, const MaskVolume& mask, const Volume<Vec3f>& du,
+                                  const Volume<Vec3f>& dv, double sigma = 2.0, int erosion = 2);
 
 double textureCorrespondence(const Volume<RGB8>& a, const CoordinateField& fa, const Volume<RGB8>& b,
                              const CoordinateField& fb, int stride = 2);
