@@ -1,4 +1,4 @@
-// anatex coords (--mrep FILE | --label FILE --value N) [--reference IMAGE] --out DIR
+// anatex coords (--mrep FILE | --label FILE --value N) [--reference IMAGE | --spacing MM] --out DIR
 #include <memory>
 
 #include "anatex/coords/label_coords.h"
@@ -28,6 +28,7 @@ struct CoordsArgs {
   std::vector<double> thresholds;
   bool thresholdsGiven = false;
   bool noStreamlines = false;
+  bool spacingGiven = false;  // --spacing on the command line
 };
 
 void runCoords(CoordsArgs& a) {
@@ -51,11 +52,16 @@ void runCoords(CoordsArgs& a) {
   }
   Grid grid;
   if (!a.reference.empty()) {
+    if (a.spacingGiven) fail("--spacing: not with --reference {} (its grid is used)", a.reference);
     grid = readImageInfo(a.reference).grid;
     if (target && !sameGrid(target->grid, grid))
       fail("--reference {}: grid ({}) does not match --label {} ({})", a.reference, grid.toString(), a.label,
            target->grid.toString());
   } else if (target) {
+    if (a.spacingGiven) {  // resample the label first (coords/label_coords.h, resampleLabel)
+      if (!(a.spacing > 0)) fail("--spacing: must be > 0 mm (got {})", a.spacing);
+      target = resampleLabel(*target, a.spacing);
+    }
     grid = target->grid;
   } else {
     if (!(a.spacing > 0)) fail("--spacing: must be > 0 mm (got {})", a.spacing);
@@ -71,6 +77,7 @@ void runCoords(CoordsArgs& a) {
   if (!a.label.empty()) P["value"] = a.value;
   P["reference"] = a.reference;
   P["grid"] = grid.toString();
+  if (a.spacingGiven || (!target && a.reference.empty())) P["spacing_mm"] = a.spacing;
   P["tip_spacing_mm"] = a.opt.scan.tipSpacing;
   P["slab_thickness_mm"] = a.opt.scan.slabThickness;
   P["newton_polish"] = a.opt.scan.newtonPolish;
@@ -117,8 +124,11 @@ void registerCoords(CLI::App& app) {
   sub->add_option("--value", a->value, "Label value of the structure in --label")->capture_default_str();
   sub->add_option("--reference", a->reference, "Image whose grid the outputs use (default: the label's grid, "
                                               "or the m-rep's bounding box at --spacing)");
-  sub->add_option("--spacing", a->spacing, "Voxel size in mm when there is no reference or label")
-      ->capture_default_str();
+  sub->add_option("--spacing", a->spacing,
+                  "Voxel size in mm: of the m-rep's grid without --reference; with --label, the label is "
+                  "resampled to it first (default: the label's own grid)")
+      ->capture_default_str()
+      ->each([a](const std::string&) { a->spacingGiven = true; });
   sub->add_option("--margin", a->margin, "Margin in mm around the m-rep when there is no reference or label")
       ->capture_default_str();
   sub->add_option("--tip-spacing", a->opt.scan.tipSpacing, "Lattice spoke-tip spacing in mm (0: automatic)");

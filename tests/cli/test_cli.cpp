@@ -461,6 +461,29 @@ TEST_F(Cli, CoordsWithoutAnInputNamesTheFlags) {
   expectCleanFailure(anatex({"coords", "--out", "out"}), {"--mrep", "--label"}, out);
 }
 
+// --spacing with --label: the label is resampled first (coords/label_coords.h), so the
+// outputs are on a finer grid over the same extent; with --reference it is refused.
+TEST_F(Cli, CoordsOfALabelAtAnotherSpacing) {
+  phantom("scm", "p");  // 2 mm
+  Result r = anatex({"coords", "--label", "p/label.nii.gz", "--value", "1", "--spacing", "1", "--out", "fine",
+                     "--no-streamlines", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  const auto label = anatex::readImage<std::uint8_t>(dir_ / "p" / "label.nii.gz");
+  const auto mask = anatex::readImage<std::uint8_t>(dir_ / "fine" / "mask.nii.gz");
+  EXPECT_NEAR(mask.grid.spacing[0], 1.0, 1e-9);
+  std::size_t coarse = 0, fine = 0;
+  for (auto v : label.data) coarse += v != 0;
+  for (auto v : mask.data) fine += v != 0;
+  EXPECT_NEAR(double(fine) / 8.0, double(coarse), 0.25 * coarse);  // the same volume at 8 voxels per voxel
+  EXPECT_DOUBLE_EQ(readReport(dir_ / "fine" / "report.json")["parameters"].value("spacing_mm", 0.0), 1.0);
+  const fs::path out = preparedOut();
+  expectCleanFailure(anatex({"coords", "--label", "p/label.nii.gz", "--value", "1", "--spacing", "1", "--reference",
+                             "p/ct.nii.gz", "--out", "out"}),
+                     {"--spacing", "--reference"}, out);
+  expectCleanFailure(anatex({"coords", "--label", "p/label.nii.gz", "--value", "1", "--spacing", "-1", "--out", "out"}),
+                     {"--spacing"}, out);
+}
+
 TEST_F(Cli, FailedRunLeavesAnEarlierResultInPlace) {
   // A good run, then a failing run into the same folder: the good files survive as they were.
   const fs::path p = phantom("ellipsoid", "p");
