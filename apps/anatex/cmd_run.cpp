@@ -290,6 +290,10 @@ void runScene(const RunArgs& a) {
     fig["through_normal"] = {R->axes.axis[0][0], R->axes.axis[0][1], R->axes.axis[0][2]};
     fig["exemplar"] = S.material.exemplar.text;
     fig["orient"] = S.material.orient;
+    // fibre and cross-section orientation errors (synth/guided_metrics.h): meaningful for an
+    // oriented (fibre) exemplar, noise for an isotropic one
+    fig["orientation"] =
+        orientationJson(synth::frameOrientation(R->texture, mask, R->coords.frames.du, R->coords.frames.dv));
     nlohmann::json sub = nlohmann::json::object();
     for (const auto& [name, sec] : R->coords.stageSeconds) sub[name] = sec;
     fig["coordinates_stage_seconds"] = sub;

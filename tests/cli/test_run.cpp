@@ -383,6 +383,15 @@ TEST_F(RunScene, TotalSegmentatorExample) {
     EXPECT_GE(rep["figures"][name]["texture_coverage"].get<double>(), 0.99);
     EXPECT_GT(rep["figures"][name]["mask_voxels"].get<int>(), 100);
   }
+  // The autochthon muscles' fibres follow them (issue 4: median error <= 15 degrees), as
+  // the run reports it.
+  for (const char* name : {"autochthon_left", "autochthon_right"}) {
+    const json& o = rep["figures"][name]["orientation"];
+    std::printf("[ measured ] %s: fibre orientation error median %.1f deg over %d voxels\n", name,
+                o["median_deg"].get<double>(), o["voxels"].get<int>());
+    EXPECT_LE(o["median_deg"].get<double>(), 15.0) << name;
+    EXPECT_GT(o["voxels"].get<int>(), 1000) << name;
+  }
   // L1 has the three layers of its regions (tau 0.5, 0.7).
   EXPECT_EQ(rep["figures"]["vertebra_L1"]["voxels_per_region"].size(), 3u);
 }
