@@ -17,6 +17,18 @@ void checkArgs(int size, double period) {
 std::uint8_t shade(double lum, std::uint8_t tint) {
   return static_cast<std::uint8_t>(std::clamp(std::lround(lum * tint), 0L, 255L));
 }
+// The toroidal distance from pixel (x, y) to the nearest centre, with x distances divided
+// by sx and y distances by sy (cells sx x sy px are unit circles), on a size x size tile.
+double nearestCell(int x, int y, const std::vector<Vec2>& centres, int size, double sx, double sy) {
+  double best = 1e30;
+  for (const auto& c : centres) {
+    double dx = std::abs(x - c[0]), dy = std::abs(y - c[1]);
+    dx = std::min(dx, size - dx) / sx;
+    dy = std::min(dy, size - dy) / sy;
+    best = std::min(best, std::hypot(dx, dy));
+  }
+  return best;
+}
 }  // namespace
 
 Image2D stripeExemplar(int size, double period, RGB8 tint, std::uint64_t seed) {
@@ -55,14 +67,7 @@ Image2D blobExemplar(int size, double period, RGB8 tint, std::uint64_t seed) {
                            (j + 0.5 + 0.5 * (uniform01(seed, 5, i, j) - 0.5)) * cell);
   for (int y = 0; y < size; ++y)
     for (int x = 0; x < size; ++x) {
-      double best = 1e30;
-      for (const auto& c : centres) {
-        double dx = std::abs(x - c[0]), dy = std::abs(y - c[1]);
-        dx = std::min(dx, size - dx);
-        dy = std::min(dy, size - dy);
-        best = std::min(best, std::hypot(dx, dy));
-      }
-      double r = best / (0.42 * cell);
+      double r = nearestCell(x, y, centres, size, 1.0, 1.0) / (0.42 * cell);
       double lum = r < 1 ? 0.95 - 0.25 * r * r : 0.45;
       lum += 0.06 * (uniform01(seed, 6, x, y) - 0.5);
       for (int c = 0; c < 3; ++c) img.at(x, y, c) = shade(lum, tint[c]);
@@ -86,14 +91,7 @@ Image2D ribbonExemplar(int size, double period, double aspect, RGB8 tint, std::u
                            (j + 0.5 + 0.3 * (uniform01(seed, 8, i, j) - 0.5)) * cy);
   for (int y = 0; y < size; ++y)
     for (int x = 0; x < size; ++x) {
-      double best = 1e30;
-      for (const auto& c : centres) {
-        double dx = std::abs(x - c[0]), dy = std::abs(y - c[1]);
-        dx = std::min(dx, size - dx) / cx;
-        dy = std::min(dy, size - dy) / cy;
-        best = std::min(best, std::hypot(dx, dy));
-      }
-      double r = best / 0.45;
+      double r = nearestCell(x, y, centres, size, cx, cy) / 0.45;
       double lum = r < 1 ? 0.95 - 0.25 * r * r : 0.45;
       lum += 0.06 * (uniform01(seed, 9, x, y) - 0.5);
       for (int c = 0; c < 3; ++c) img.at(x, y, c) = shade(lum, tint[c]);

@@ -109,26 +109,40 @@ TEST(Correspondence, IdenticalModelTexturesCorrelateAndIndependentOnesDoNot) {
   EXPECT_LT(std::abs(textureCorrespondence(a, f, b, f, 1)), 0.1);
 }
 
-TEST(RegionFidelity, EachRegionDrawnFromItsOwnColourScoresOne) {
-  Grid g = cube(12);
-  MaskVolume regions(g, 0);
-  Volume<RGB8> tex(g);
-  std::vector<ColourStats> expect(2);
-  expect[0].mean = Vec3(200, 60, 60);
-  expect[1].mean = Vec3(60, 60, 200);
-  expect[0].sd = expect[1].sd = Vec3::Constant(10);
-  for (std::size_t n = 0; n < g.voxelCount(); ++n) {
-    auto [i, j, k] = g.unlinear(n);
-    regions[n] = i < 6 ? 1 : 2;
-    Vec3 c = expect[regions[n] - 1].mean + Vec3::Constant(10 * (uniform01(3, n) - 0.5));
-    tex[n] = {static_cast<std::uint8_t>(c[0]), static_cast<std::uint8_t>(c[1]), static_cast<std::uint8_t>(c[2])};
+namespace {
+// Regions by x index (regionOfX(i) in 1..means.size()) on an n^3 cube, each voxel its
+// region's colour plus +-5 of seeded noise; expect gets the colours (sd 10).
+struct PaintedRegions {
+  MaskVolume regions;
+  Volume<RGB8> texture;
+  std::vector<ColourStats> expect;
+};
+template <class F>
+PaintedRegions paintRegions(int n, const std::vector<Vec3>& means, F regionOfX, std::uint64_t seed) {
+  const Grid g = cube(n);
+  PaintedRegions p{MaskVolume(g, 0), Volume<RGB8>(g), std::vector<ColourStats>(means.size())};
+  for (std::size_t r = 0; r < means.size(); ++r) {
+    p.expect[r].mean = means[r];
+    p.expect[r].sd = Vec3::Constant(10);
   }
-  auto f = regionFidelity(tex, regions, expect);
+  for (std::size_t v = 0; v < g.voxelCount(); ++v) {
+    const int r = regionOfX(g.unlinear(v)[0]);
+    p.regions[v] = static_cast<std::uint8_t>(r);
+    const Vec3 c = means[r - 1] + Vec3::Constant(10 * (uniform01(seed, v) - 0.5));
+    p.texture[v] = {static_cast<std::uint8_t>(c[0]), static_cast<std::uint8_t>(c[1]), static_cast<std::uint8_t>(c[2])};
+  }
+  return p;
+}
+}  // namespace
+
+TEST(RegionFidelity, EachRegionDrawnFromItsOwnColourScoresOne) {
+  PaintedRegions p = paintRegions(12, {Vec3(200, 60, 60), Vec3(60, 60, 200)}, [](int i) { return i < 6 ? 1 : 2; }, 3);
+  auto f = regionFidelity(p.texture, p.regions, p.expect);
   EXPECT_DOUBLE_EQ(f[0], 1.0);
   EXPECT_DOUBLE_EQ(f[1], 1.0);
   // swap the expectations: nothing matches
-  std::swap(expect[0], expect[1]);
-  f = regionFidelity(tex, regions, expect);
+  std::swap(p.expect[0], p.expect[1]);
+  f = regionFidelity(p.texture, p.regions, p.expect);
   EXPECT_LT(f[0], 0.05);
 }
 
@@ -136,21 +150,9 @@ TEST(RegionFidelity, EachRegionDrawnFromItsOwnColourScoresOne) {
 // the region borders draws every region from its own colour. The block mean takes only
 // the region's own voxels; over all voxels it would mix the three colours in the layer.
 TEST(RegionFidelity, ThinLayerWithExactBordersScoresOne) {
-  Grid g = cube(13);
-  MaskVolume regions(g, 0);
-  Volume<RGB8> tex(g);
-  std::vector<ColourStats> expect(3);
-  expect[0].mean = Vec3(200, 60, 60);
-  expect[1].mean = Vec3(60, 60, 200);
-  expect[2].mean = Vec3(60, 200, 60);
-  for (auto& e : expect) e.sd = Vec3::Constant(10);
-  for (std::size_t n = 0; n < g.voxelCount(); ++n) {
-    auto [i, j, k] = g.unlinear(n);
-    regions[n] = i < 6 ? 1 : i == 6 ? 2 : 3;
-    Vec3 c = expect[regions[n] - 1].mean + Vec3::Constant(10 * (uniform01(4, n) - 0.5));
-    tex[n] = {static_cast<std::uint8_t>(c[0]), static_cast<std::uint8_t>(c[1]), static_cast<std::uint8_t>(c[2])};
-  }
-  const auto f = regionFidelity(tex, regions, expect);
+  const PaintedRegions p = paintRegions(13, {Vec3(200, 60, 60), Vec3(60, 60, 200), Vec3(60, 200, 60)},
+                                        [](int i) { return i < 6 ? 1 : i == 6 ? 2 : 3; }, 4);
+  const auto f = regionFidelity(p.texture, p.regions, p.expect);
   for (int r = 0; r < 3; ++r) EXPECT_DOUBLE_EQ(f[r], 1.0) << "region " << r + 1;
 }
 
