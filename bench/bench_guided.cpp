@@ -1,6 +1,7 @@
 // Benchmark and comparison of the orientation modes of guided synthesis (issue 4).
 // Usage: bench_guided [out.json] [spacing_mm=1] [preview_dir] [scm|neck] [seeds=3]
 //        [modes=none,project2d,du,full] [across=blobs|ribbons|ribbons-sheet]
+//        [across_weight=GuidedOptions' default]
 // ("neck": the left scm of the demo's neck scene, tilted against the grid axes)
 // The scm phantom's coordinates at `spacing`, a generated stripe exemplar along (fibres
 // along image x) and a blob exemplar across (or, with `ribbons`, flattened bundles long
@@ -55,6 +56,7 @@ int main(int argc, char** argv) {
     }
   }
   const std::string acrossKind = argc > 7 ? argv[7] : "blobs";
+  const double acrossWeight = argc > 8 ? std::atof(argv[8]) : synth::GuidedOptions{}.acrossWeight;
   if (acrossKind != "blobs" && acrossKind != "ribbons" && acrossKind != "ribbons-sheet") {
     std::fprintf(stderr, "bench_guided: across must be blobs, ribbons or ribbons-sheet (got %s)\n", acrossKind.c_str());
     return 2;
@@ -91,6 +93,7 @@ int main(int argc, char** argv) {
   j["structure"] = which;
   j["structure_voxels"] = voxels;
   j["across"] = acrossKind;
+  j["across_weight"] = acrossWeight;
   {
     // the metric on a perfect texture: luminance a function of v only (fibres along u)
     Volume<RGB8> ideal(grid, RGB8{0, 0, 0});
@@ -123,6 +126,7 @@ int main(int argc, char** argv) {
   for (const std::string& name : modes) {
     synth::GuidedOptions go;
     go.orient = synth::parseOrient(name);
+    go.acrossWeight = acrossWeight;
     go.synth.exemplarSize = 64;
     std::vector<double> secs, meds, crossMeds;
     nlohmann::json perSeed = nlohmann::json::array();

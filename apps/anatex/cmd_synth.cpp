@@ -36,6 +36,8 @@ struct SynthCli {
   std::vector<int> iterations;
   bool noHistogramTransfer = false;
   bool noBalanceAxes = false;
+  bool sizeGiven = false;  // --size on the command line
+  double acrossWeight = 1.0;  // --across-weight (guided)
   std::vector<int> startFalloffIterations;
   synth::SynthOptions o;
   // guided mode (issue 4): --coords DIR
@@ -155,6 +157,7 @@ void runGuided(SynthCli& a) {
   go.orient = synth::parseOrient(a.orient);
   go.colourTransfer = !a.noColourTransfer;
   go.init = synth::parseInit(a.init);
+  go.acrossWeight = a.acrossWeight;
   if (!a.modelScale.empty()) {
     if (a.modelScale.size() != 3) fail("--model-scale: needs three numbers (u, v, h), got {}", a.modelScale.size());
     if (go.init != synth::Init::Model) fail("--model-scale: needs --init model");
@@ -188,6 +191,9 @@ void runGuided(SynthCli& a) {
                          {"levels", a.o.levels},
                          {"taps", a.o.taps},
                          {"exemplar_size", a.o.exemplarSize},
+                         {"solver", a.solver},
+                         {"search", a.search},
+                         {"balance_axes", go.synth.balanceAxes},
                          {"grid", field.x2u.grid.toString()}};
   if (ma) {
     auto& P = report.parameters();
@@ -248,7 +254,22 @@ void runGuided(SynthCli& a) {
 
 void run(SynthCli& a) {
   applyCommon(a.common);
+  // engine choices shared by both modes
+  if (a.search == "kcoherence") a.o.search = synth::SearchMode::KCoherence;
+  else if (a.search == "ann") a.o.search = synth::SearchMode::Ann;
+  else fail("--search must be kcoherence or ann (got '{}')", a.search);
+  if (a.solver == "discrete") a.o.solver = synth::Solver::Discrete;
+  else if (a.solver == "average") a.o.solver = synth::Solver::Average;
+  else if (a.solver == "best") a.o.solver = synth::Solver::Best;
+  else if (a.solver == "vote") a.o.solver = synth::Solver::Vote;
+  else fail("--solver must be best, vote, discrete or average (got '{}')", a.solver);
   if (!a.coords.empty()) {
+    // cube-only flags would be ignored by the guided mode: refuse them
+    if (!a.exemplarX.empty() || !a.exemplarY.empty() || !a.exemplarZ.empty())
+      fail("--exemplar-x/-y/-z: cube mode only; with --coords use --exemplar, --exemplar-across, --exemplar-sheet");
+    if (a.axes != "xyz") fail("--axes: cube mode only (with --coords the model frame maps the exemplars)");
+    if (a.o.periodic) fail("--periodic: cube mode only (with --coords the solid is the structure)");
+    if (a.sizeGiven) fail("--size: cube mode only (with --coords the structure's box sets the size)");
     a.o.seed = a.common.seed;
     a.o.histogramTransfer = !a.noHistogramTransfer;
     a.o.balanceAxes = !a.noBalanceAxes;
@@ -271,14 +292,6 @@ void run(SynthCli& a) {
     o.iterations.assign(o.levels, 3);
     for (int l = 0; l < o.levels && l < 3; ++l) o.iterations[o.levels - 1 - l] = def[2 - l];
   }
-  if (a.search == "kcoherence") o.search = synth::SearchMode::KCoherence;
-  else if (a.search == "ann") o.search = synth::SearchMode::Ann;
-  else fail("--search must be kcoherence or ann (got '{}')", a.search);
-  if (a.solver == "discrete") o.solver = synth::Solver::Discrete;
-  else if (a.solver == "average") o.solver = synth::Solver::Average;
-  else if (a.solver == "best") o.solver = synth::Solver::Best;
-  else if (a.solver == "vote") o.solver = synth::Solver::Vote;
-  else fail("--solver must be best, vote, discrete or average (got '{}')", a.solver);
   o.axes = {false, false, false};
   for (char c : a.axes) {
     if (c < 'x' || c > 'z') fail("--axes takes letters x, y, z (got '{}')", a.axes);
@@ -403,7 +416,9 @@ void registerSynth(CLI::App& app) {
   sub->add_option("--exemplar-y", a->exemplarY, "Exemplar for slices orthogonal to y (columns x, rows z)");
   sub->add_option("--exemplar-z", a->exemplarZ, "Exemplar for slices orthogonal to z (columns x, rows y)");
   sub->add_option("--feature", a->feature, "Binary feature mask of --exemplar (signed-distance channel)");
-  sub->add_option("--size", a->o.size, "Solid edge length in voxels")->capture_default_str();
+  sub->add_option("--size", a->o.size, "Solid edge length in voxels (cube mode)")
+      ->capture_default_str()
+      ->each([a](const std::string&) { a->sizeGiven = true; });
   sub->add_flag("--periodic", a->o.periodic, "Periodic (tileable) solid; default bounded");
   sub->add_option("--levels", a->o.levels, "Pyramid levels")->capture_default_str();
   sub->add_option("--iterations", a->iterations, "Iterations per level, coarse first (default 6 4 3)");
@@ -430,6 +445,9 @@ void registerSynth(CLI::App& app) {
                   "Iterations that use --start-falloff: of the coarsest level, of each finer level (default 3 1)")
       ->expected(2);
   sub->add_flag("--no-balance-axes", a->noBalanceAxes, "Do not balance the slice orientations' weights");
+  sub->add_option("--across-weight", a->acrossWeight,
+                  "Guided mode: factor in [0, 1] on the cross-section slices' weights")
+      ->capture_default_str();
   sub->add_option("--mode-steps", a->o.modeSteps, "Mean-shift steps of the discrete solver")->capture_default_str();
   sub->add_option("--mode-bandwidth", a->o.modeBandwidth, "Mean-shift bandwidth (x spread)")->capture_default_str();
   sub->add_option("--colour-histogram", a->o.colourHistogramWeight, "Colour histogram re-weighting lambda")

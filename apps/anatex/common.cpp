@@ -96,6 +96,9 @@ nlohmann::json orientationJson(const synth::FrameOrientation& f) {
   };
   nlohmann::json j = one(f.fibre);
   j["cross_section"] = one(f.cross);
+  j["continuity"] = {{"along_difference", f.alongDifference},
+                     {"across_difference", f.acrossDifference},
+                     {"ratio", f.acrossDifference > 0 ? f.alongDifference / f.acrossDifference : 0.0}};
   return j;
 }
 

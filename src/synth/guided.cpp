@@ -39,6 +39,7 @@ void GuidedOptions::validate() const {
   SynthOptions s = synth;
   s.size = std::max(s.size, 1 << s.levels);  // the driver chooses the size
   s.validate();
+  if (!(acrossWeight >= 0 && acrossWeight <= 1)) fail("--across-weight: must be in [0, 1] (got {})", acrossWeight);
   if (modelScale)
     for (float x : *modelScale)
       if (!(x > 0) || !std::isfinite(x)) fail("--model-scale: must be three positive numbers (got {})", x);
@@ -76,6 +77,7 @@ GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames
   if (!inside) fail("guided synthesis: the coordinates' mask is empty");
   const int margin = opt.synth.taps / 2;
   SynthOptions so = opt.synth;
+  so.axisWeights[0] *= opt.acrossWeight;  // the engine's x slices are the cross-sections
   if (opt.init == Init::Model) {
     // The mapped exemplar already carries the large-scale structure; coarser levels of
     // a blurred exemplar would lose its phase (measured: correspondence 0.74 with one

@@ -136,6 +136,25 @@ FrameOrientation frameOrientation(const Volume<RGB8>& tex, const MaskVolume& mas
   maskedBlur(J, mask, sigma);
   MaskVolume inner = erode(mask, erosion);
   std::vector<double> fibre, cross;
+  // continuity: |L(x + h du) - L(x)| and |L(x + h e_v) - L(x)|, h = the smallest spacing,
+  // L trilinear from in-mask voxels only (a step that reaches outside is skipped)
+  const Mat3 worldToIndex = g.indexToWorldMatrix().inverse();
+  const double h = g.spacing.minCoeff();
+  auto lumAt = [&](const Vec3& p, double& out) {
+    const int i0 = static_cast<int>(std::floor(p[0])), j0 = static_cast<int>(std::floor(p[1])),
+              k0 = static_cast<int>(std::floor(p[2]));
+    const double fx = p[0] - i0, fy = p[1] - j0, fz = p[2] - k0;
+    double acc = 0;
+    for (int c = 0; c < 8; ++c) {
+      const int a = i0 + (c & 1), b = j0 + ((c >> 1) & 1), d = k0 + ((c >> 2) & 1);
+      if (!g.contains(a, b, d) || !mask.at(a, b, d)) return false;
+      acc += (c & 1 ? fx : 1 - fx) * ((c >> 1) & 1 ? fy : 1 - fy) * ((c >> 2) & 1 ? fz : 1 - fz) * L.at(a, b, d);
+    }
+    out = acc;
+    return true;
+  };
+  double alongSum = 0, acrossSum = 0;
+  std::size_t alongN = 0, acrossN = 0;
   for (std::size_t n = 0; n < g.voxelCount(); ++n) {
     if (!inner[n]) continue;
     Vec3 a = toVec3(du[n]), b = toVec3(dv[n]);
@@ -152,8 +171,18 @@ FrameOrientation frameOrientation(const Volume<RGB8>& tex, const MaskVolume& mas
     ev.normalize();
     const double c = planeAngle(T, ev, au.cross(ev));
     if (c >= 0) cross.push_back(c);
+    {
+      auto [i, j, k] = g.unlinear(n);
+      const Vec3 p(i, j, k);
+      double l1 = 0;
+      if (lumAt(p + worldToIndex * (h * au), l1)) alongSum += std::abs(l1 - L[n]), ++alongN;
+      if (lumAt(p + worldToIndex * (h * ev), l1)) acrossSum += std::abs(l1 - L[n]), ++acrossN;
+    }
   }
-  return {quartiles(std::move(fibre)), quartiles(std::move(cross))};
+  FrameOrientation out{quartiles(std::move(fibre)), quartiles(std::move(cross))};
+  out.alongDifference = alongN ? alongSum / alongN : 0.0;
+  out.acrossDifference = acrossN ? acrossSum / acrossN : 0.0;
+  return out;
 }
 
 OrientationFigures orientationError(const Volume<RGB8>& tex, const MaskVolume& mask, const Volume<Vec3f>& du,

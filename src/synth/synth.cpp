@@ -37,6 +37,8 @@ void SynthOptions::validate() const {
     fail("--iterations needs one count per level ({} levels, {} counts)", levels, iterations.size());
   for (int it : iterations)
     if (it < 1 || it > 100) fail("--iterations counts must be in 1..100 (got {})", it);
+  for (double aw : axisWeights)
+    if (!(aw >= 0 && aw <= 100)) fail("--axis-weights must be in [0, 100] (got {})", aw);
   if (!(r > 0 && r <= 2)) fail("--r must be in (0, 2] (got {})", r);
   if (exemplarSize != 0 && exemplarSize < taps) fail("--exemplar-size must be 0 or at least --taps (got {})", exemplarSize);
   if (!(pcaVariance > 0 && pcaVariance <= 1)) fail("--pca-variance must be in (0, 1] (got {})", pcaVariance);
@@ -822,6 +824,8 @@ class Engine {
           for (float& x : w[a]) x /= g;
         }
       }
+      if (o_.axisWeights[a] != 1.0 && !unitWeights)
+        for (float& x : w[a]) x *= static_cast<float>(o_.axisWeights[a]);
     }
     const bool framed = this->framed();
     // Per-tap falloff factor (--patch-falloff), separable: fall[t] * fall[b].

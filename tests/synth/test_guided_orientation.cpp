@@ -5,6 +5,8 @@
 
 #include <cmath>
 
+#include "anatex/core/error.h"
+#include "anatex/phantom/phantoms.h"
 #include "anatex/synth/exemplars.h"
 #include "anatex/synth/guided.h"
 #include "anatex/synth/guided_metrics.h"
@@ -100,4 +102,37 @@ TEST(GuidedOrientation, FullAlsoOrientsTheCrossSectionAndDuDoesNot) {
   EXPECT_LT(full.cross.medianDegrees, 25.0);
   EXPECT_GT(onlyDu.cross.medianDegrees, 45.0);
   EXPECT_LT(full.cross.medianDegrees, onlyDu.cross.medianDegrees - 30.0);
+}
+
+// --across-weight (GuidedOptions::acrossWeight): with the default solver each voxel copies
+// one proposal, and cross-section windows (one voxel thick along du) that win voxels
+// leave dashes across the fibres. A lower weight lets the along planes carry the fibres:
+// the luminance changes less along du (continuity), at the cost of the cross-section's
+// likeness to `across` (docs/synthesis.md, "Cross-section weight").
+TEST(GuidedOrientation, LowerCrossSectionWeightMakesFibresContinuous) {
+  PhantomOptions po;
+  po.shape = "scm";
+  po.spacing = 1.0;
+  const ModelCoordinates mc = phantomCoordinates(po);
+  synth::GuidedMaterial mat;
+  mat.along = synth::stripeExemplar(64, 6, {220, 220, 220}, 1);
+  mat.across = synth::blobExemplar(64, 8, {220, 220, 220}, 2);
+  auto run = [&](double w) {
+    synth::GuidedOptions go;
+    go.synth.exemplarSize = 64;
+    go.acrossWeight = w;
+    const synth::GuidedResult r = synth::synthesizeGuided(mc.field, mc.frames, nullptr, mat, go);
+    return synth::frameOrientation(r.texture, mc.field.mask, mc.frames.du, mc.frames.dv);
+  };
+  const synth::FrameOrientation equal = run(1.0), low = run(0.5);
+  std::printf("scm 1 mm: along / across change, fibre error: weight 1: %.1f / %.1f, %.1f deg; weight 0.5: %.1f / "
+              "%.1f, %.1f deg\n",
+              equal.alongDifference, equal.acrossDifference, equal.fibre.medianDegrees, low.alongDifference,
+              low.acrossDifference, low.fibre.medianDegrees);
+  EXPECT_LT(low.alongDifference, 0.8 * equal.alongDifference);
+  EXPECT_LT(low.alongDifference / low.acrossDifference, equal.alongDifference / equal.acrossDifference);
+  EXPECT_LT(low.fibre.medianDegrees, 10.0);
+  synth::GuidedOptions bad;
+  bad.acrossWeight = 1.5;
+  EXPECT_THROW(bad.validate(), anatex::Error);
 }

@@ -82,6 +82,13 @@ struct GuidedOptions {
   // another instance's figures (GuidedResult::modelScale) to make two instances correspond.
   std::optional<std::array<float, 3>> modelScale;
   float modelPreference = 0.8f;  // see Guidance::modelPreference
+  // --across-weight: factor on the cross-section slices' IRLS weights (SynthOptions::
+  // axisWeights[0]), in [0, 1]. With the default solver each voxel copies one proposal,
+  // and a cross-section window covers a sheet one voxel thick across du: where those
+  // windows win, cuts along the structure show dashes across the fibres (each
+  // cross-section copies its own pattern). A lower weight lets the along planes carry the
+  // fibres' continuity while the cross-sections still match `across` in the search.
+  double acrossWeight = 1.0;
   void validate() const;
 };
 

@@ -44,8 +44,15 @@ OrientationFigures orientationError(const Volume<RGB8>& texture, const MaskVolum
 // Voxels without structure in a plane (J's larger eigenvalue there <= 1e-9) are left out
 // of that figure. Together the two figures tell the modes apart: `du` and `project2d` set
 // the fibres (fibre figure) but not the roll (cross figure), `none` neither, `full` both.
+// Continuity (over the same voxels): the mean absolute luminance change over one step
+// (the grid's smallest spacing) along du and along e_v, trilinear from in-mask voxels.
+// Fibres along du change little along du: a fibre exemplar's own change along its image x
+// is a fraction of that along y (stripeExemplar(64, 6): about 0.1). A texture whose
+// cross-section slices each copy their own pattern shows dashes across the fibres, and
+// its along change rises towards the across one.
 struct FrameOrientation {
   OrientationFigures fibre, cross;
+  double alongDifference = 0, acrossDifference = 0;
 };
 FrameOrientation frameOrientation(const Volume<RGB8>& texture, const MaskVolume& mask, const Volume<Vec3f>& du,
                                   const Volume<Vec3f>& dv, double sigma = 2.0, int erosion = 2);

@@ -175,6 +175,10 @@ struct SynthOptions {
   // gravel and grass) wins most voxels because its windows match the slices they copied,
   // and its adjacent slices copy one match: streaks along its normal.
   bool balanceAxes = true;
+  // --axis-weights WX WY WZ: factors on each slice orientation's IRLS weights (after the
+  // balance), so that an orientation wins fewer (< 1) or more voxels. The guided stage
+  // lowers the cross-section's (GuidedOptions::acrossWeight). Each in [0, 100].
+  std::array<double, 3> axisWeights = {1.0, 1.0, 1.0};
   double colourHistogramWeight = 1.0;  // --colour-histogram: lambda_c (0: off)
   double indexHistogramWeight = 4.0;   // --index-histogram: lambda_i (0: off)
   int histogramBins = 16;              // colour histogram bins per channel
