@@ -194,6 +194,7 @@ void runGuided(SynthCli& a) {
                          {"solver", a.solver},
                          {"search", a.search},
                          {"balance_axes", go.synth.balanceAxes},
+                         {"across_weight", go.acrossWeight},
                          {"grid", field.x2u.grid.toString()}};
   if (ma) {
     auto& P = report.parameters();

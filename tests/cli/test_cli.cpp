@@ -715,7 +715,8 @@ TEST_F(Cli, MetricsOfGuidedTexturesReportOrientationRegionsAndCorrespondence) {
 
 // The sheet planes' exemplar (--exemplar-sheet) is taken, recorded and used: the texture
 // differs from the one with --exemplar on all along planes. The per-plane exemplars are
-// guided-mode flags: a cube refuses them with one line naming the flag.
+// guided-mode flags: a cube refuses them with one line naming the flag, and the guided
+// mode refuses the cube's flags.
 TEST_F(Cli, SynthExemplarSheetIsAGuidedModeFlag) {
   guidedCoords();
   writeGuidedExemplars(dir_);
@@ -739,6 +740,23 @@ TEST_F(Cli, SynthExemplarSheetIsAGuidedModeFlag) {
   expectCleanFailure(anatex({"synth", "--exemplar", "stripes.png", "--exemplar-across", "ribbons.png", "--size",
                              "16", "--out", out.string(), "--quiet"}),
                      {"--exemplar-across", "--coords"}, out);
+  // and the cube-only flags are refused in guided mode (they would be ignored)
+  for (const auto& [flag, value] : {std::pair{"--axes", "xy"}, std::pair{"--size", "32"},
+                                    std::pair{"--exemplar-x", "stripes.png"}}) {
+    std::vector<std::string> args = base;
+    args.insert(args.end(), {flag, value, "--out", out.string()});
+    expectCleanFailure(anatex(args), {flag, "cube mode"}, out);
+  }
+  std::vector<std::string> periodic = base;
+  periodic.insert(periodic.end(), {"--periodic", "--out", out.string()});
+  expectCleanFailure(anatex(periodic), {"--periodic"}, out);
+  // guided mode honours the engine's flags and records them
+  r = run({"--solver", "average", "--across-weight", "0.5"}, "avg");
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  const json pa = readReport(dir_ / "avg" / "report.json")["parameters"];
+  EXPECT_EQ(pa.value("solver", ""), "average");
+  EXPECT_DOUBLE_EQ(pa.value("across_weight", 0.0), 0.5);
+  EXPECT_NE(readText(dir_ / "avg" / "texture.nii.gz"), readText(dir_ / "p" / "texture.nii.gz"));
 }
 
 TEST_F(Cli, MetricsOfGuidedTexturesBadInputsFailCleanly) {
