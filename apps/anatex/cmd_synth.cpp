@@ -32,7 +32,7 @@ struct SynthCli {
   CommonOptions common;
   std::string exemplar, exemplarX, exemplarY, exemplarZ, feature;
   std::string axes = "xyz";
-  std::string search = "kcoherence", solver = "best";
+  std::string search = "kcoherence", solver = "best", finalBlendWhere = "repeats";
   std::vector<int> iterations;
   bool noHistogramTransfer = false;
   bool noBalanceAxes = false;
@@ -264,6 +264,9 @@ void run(SynthCli& a) {
   else if (a.solver == "best") a.o.solver = synth::Solver::Best;
   else if (a.solver == "vote") a.o.solver = synth::Solver::Vote;
   else fail("--solver must be best, vote, discrete or average (got '{}')", a.solver);
+  if (a.finalBlendWhere == "all") a.o.finalBlendWhere = synth::BlendWhere::All;
+  else if (a.finalBlendWhere == "repeats") a.o.finalBlendWhere = synth::BlendWhere::Repeats;
+  else fail("--final-blend-where must be repeats or all (got '{}')", a.finalBlendWhere);
   if (!a.coords.empty()) {
     // cube-only flags would be ignored by the guided mode: refuse them
     if (!a.exemplarX.empty() || !a.exemplarY.empty() || !a.exemplarZ.empty())
@@ -355,6 +358,10 @@ void run(SynthCli& a) {
   P["start_falloff"] = o.startFalloff;
   P["start_falloff_iterations"] = o.startFalloffIterations;
   P["balance_axes"] = o.balanceAxes;
+  P["final_blend"] = o.finalBlend;
+  P["final_blend_where"] = a.finalBlendWhere;
+  P["upsample_penalty"] = o.upsamplePenalty;
+  P["upsample_average"] = o.upsampleAverage;
   P["colour_histogram"] = o.colourHistogramWeight;
   P["index_histogram"] = o.indexHistogramWeight;
   P["histogram_transfer"] = o.histogramTransfer;
@@ -449,6 +456,17 @@ void registerSynth(CLI::App& app) {
   sub->add_option("--across-weight", a->acrossWeight,
                   "Guided mode: factor in [0, 1] on the cross-section slices' weights")
       ->capture_default_str();
+  sub->add_option("--final-blend", a->o.finalBlend,
+                  "The finest level's last K iterations blend each orientation's best proposal (0: off)")
+      ->capture_default_str();
+  sub->add_option("--final-blend-where", a->finalBlendWhere,
+                  "repeats: only at voxels that would repeat their lower neighbour's exemplar pixel; all: everywhere")
+      ->capture_default_str();
+  sub->add_option("--upsample-penalty", a->o.upsamplePenalty,
+                  "First iteration of finer levels: weight / (1 + p) for windows sharing the adjacent slice's match")
+      ->capture_default_str();
+  sub->add_flag("--upsample-average", a->o.upsampleAverage,
+                "Start finer levels from the mean of the upsampled matches' proposals, not trilinear values");
   sub->add_option("--mode-steps", a->o.modeSteps, "Mean-shift steps of the discrete solver")->capture_default_str();
   sub->add_option("--mode-bandwidth", a->o.modeBandwidth, "Mean-shift bandwidth (x spread)")->capture_default_str();
   sub->add_option("--colour-histogram", a->o.colourHistogramWeight, "Colour histogram re-weighting lambda")

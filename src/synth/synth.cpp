@@ -56,6 +56,8 @@ void SynthOptions::validate() const {
   if (!(startFalloff >= 0)) fail("--start-falloff must be >= 0 (got {})", startFalloff);
   if (startFalloffIterations[0] < 0 || startFalloffIterations[1] < 0)
     fail("--start-falloff-iterations must be >= 0 (got {} {})", startFalloffIterations[0], startFalloffIterations[1]);
+  if (finalBlend < 0 || finalBlend > 100) fail("--final-blend must be in 0..100 (got {})", finalBlend);
+  if (!(upsamplePenalty >= 0)) fail("--upsample-penalty must be >= 0 (got {})", upsamplePenalty);
   if (!(modeBandwidth > 0)) fail("--mode-bandwidth must be > 0 (got {})", modeBandwidth);
   if (step < 1 || step > taps) fail("--step must be in 1..--taps (got {})", step);
   for (int size : d) {
@@ -170,6 +172,12 @@ class Engine {
   LevelState S_;
   int level_ = 0;
   std::array<int, 2> finestSize_{0, 0};
+  // What optimise() does with the proposals of a voxel: the solver of the options, the
+  // IRLS-weighted mean of each orientation's best proposal (SynthOptions::finalBlend), or
+  // the plain weighted mean of all of them (SynthOptions::upsampleAssemble).
+  enum class Pass { Solver, AxisBlend, Average };
+  Pass pass_ = Pass::Solver;
+  double slicePenalty_ = 0;  // SynthOptions::upsamplePenalty while it applies, else 0
 
   const ExemplarLevel& ex(int axis) const { return distinct_[exOf_[axis]].level[level_]; }
 
@@ -800,6 +808,16 @@ class Engine {
     const int C = S_.C, N = o_.taps, h = half();
     const Index3 n = S_.d;
     std::vector<float> out(S_.val.size());
+    // --final-blend-where repeats: per voxel, the (exemplar, pixel) id that Solver::Best
+    // would copy and the blended value; a second pass blends the voxels whose id repeats
+    // their lower neighbour's along some axis.
+    const bool repeats = pass_ == Pass::AxisBlend && o_.finalBlendWhere == BlendWhere::Repeats;
+    std::vector<std::int64_t> winId;
+    std::vector<float> blendVal;
+    if (repeats) {
+      winId.assign(voxelCount(), -1);
+      blendVal.assign(S_.val.size(), 0.f);
+    }
     const double wexp = (o_.r - 2.0) / 2.0;
     const double floorD2 = 1e-2 * N * N * C;
     // Per-centre IRLS weights.
@@ -810,6 +828,20 @@ class Engine {
       parallelFor(static_cast<std::int64_t>(w[a].size()), [&](std::int64_t s) {
         if (S_.match[a][s] < 0) return;
         w[a][s] = unitWeights ? 1.f : static_cast<float>(std::pow(std::max<double>(S_.dist2[a][s], floorD2), wexp));
+        // --upsample-penalty: a window whose match is also the match of the same centre in
+        // an adjacent slice (both fine slices of a coarse one inherit it) counts less.
+        if (slicePenalty_ > 0) {
+          const Index3 c = unslot(a, static_cast<int>(s));
+          int same = 0;
+          for (int dn = -1; dn <= 1; dn += 2) {
+            Index3 cn = c;
+            cn[a] = c[a] + dn;
+            if (o_.periodic) cn[a] = wrapOrClamp(cn[a], a);
+            else if (cn[a] < 0 || cn[a] >= S_.d[a]) continue;
+            same += S_.match[a][slot(a, cn)] == S_.match[a][s];
+          }
+          if (same) w[a][s] /= static_cast<float>(1.0 + slicePenalty_);
+        }
       });
       // --balance-axes: divide by the axis' geometric mean weight (reduced in slot order),
       // so that no slice orientation wins most voxels merely because its windows copy
@@ -834,7 +866,7 @@ class Engine {
       const double d = t - h + 0.5, sg = o_.patchFalloff * N;
       fall[t] = o_.patchFalloff > 0 ? static_cast<float>(std::exp(-d * d / (2 * sg * sg))) : 1.f;
     }
-    if (framed && o_.solver == Solver::Best && scatterFits()) {
+    if (framed && o_.solver == Solver::Best && pass_ == Pass::Solver && scatterFits()) {
       optimiseFramedBest(factors, w);
       return;
     }
@@ -843,9 +875,11 @@ class Engine {
       constexpr int kMax = 4096;
       thread_local std::vector<float> vals, wts;
       thread_local std::vector<std::int64_t> ids;
+      thread_local std::vector<std::uint8_t> axs;
       vals.resize(static_cast<std::size_t>(kMax) * C);
       wts.resize(kMax);
       ids.resize(kMax);
+      axs.resize(kMax);
       std::vector<double> mean(C);
       for (int x = 0; x < n[0]; ++x) {
         const Index3 v{x, y, z};
@@ -859,14 +893,17 @@ class Engine {
         int m = 0;
         const float stV = g_.transitionValue ? g_.transitionValue->data[finestVoxel(v)] : 0.f;
         // id: (distinct exemplar, pixel) of the proposal, for Solver::Vote.
+        int curAxis = 0;
         auto push = [&](const float* px, float wt, std::int64_t id) {
           if (m >= kMax) return;
           for (int ch = 0; ch < C; ++ch) vals[static_cast<std::size_t>(m) * C + ch] = px[ch];
           ids[m] = id;
+          axs[m] = static_cast<std::uint8_t>(curAxis);
           wts[m++] = wt;
         };
         for (int a = 0; a < 3; ++a) {
           if (!o_.axes[a]) continue;
+          curAxis = a;
           const ExemplarLevel& E = ex(a);
           const std::vector<float>* fac = factors ? &(*factors)[exOf_[a]] : nullptr;
           const int p = kPlane[a][0], q = kPlane[a][1];
@@ -908,7 +945,39 @@ class Engine {
           for (int ch = 0; ch < C; ++ch) dst[ch] = old[ch];
           continue;
         }
-        if (o_.solver == Solver::Vote) {  // largest summed weight per exemplar pixel (first on ties)
+        if (pass_ == Pass::AxisBlend) {
+          // Each orientation's largest-weight proposal (first on ties), then their
+          // weighted mean: one step of Kopf's IRLS average, over the three orientations'
+          // winners only. With --final-blend-where repeats the overall winner (what
+          // Solver::Best copies) is kept unless the second pass below finds a repeat.
+          int bi[3], nb = 0;
+          {
+            int ba[3] = {-1, -1, -1};
+            for (int i = 0; i < m; ++i)
+              if (ba[axs[i]] < 0 || wts[i] > wts[ba[axs[i]]]) ba[axs[i]] = i;
+            for (int a = 0; a < 3; ++a)
+              if (ba[a] >= 0) bi[nb++] = ba[a];
+          }
+          int top = bi[0];  // the overall best (first on ties: lowest axis)
+          for (int j = 1; j < nb; ++j)
+            if (wts[bi[j]] > wts[top]) top = bi[j];
+          double ws = 0, acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+          for (int j = 0; j < nb; ++j) {
+            ws += wts[bi[j]];
+            for (int ch = 0; ch < C; ++ch) acc[ch] += double(wts[bi[j]]) * vals[static_cast<std::size_t>(bi[j]) * C + ch];
+          }
+          if (repeats) {  // best now, the blend kept for the second pass
+            winId[lv] = ids[top];
+            for (int ch = 0; ch < C; ++ch) {
+              dst[ch] = vals[static_cast<std::size_t>(top) * C + ch];
+              blendVal[lv * C + ch] = static_cast<float>(acc[ch] / ws);
+            }
+            continue;
+          }
+          for (int ch = 0; ch < C; ++ch) dst[ch] = static_cast<float>(acc[ch] / ws);
+          continue;
+        }
+        if (o_.solver == Solver::Vote && pass_ == Pass::Solver) {  // largest summed weight per exemplar pixel (first on ties)
           // Open-addressing table (linear probing), O(m) per voxel; slot order does not
           // affect the result: the winner is compared by (summed weight, first index).
           constexpr int kH = 128;
@@ -959,7 +1028,7 @@ class Engine {
           for (int ch = 0; ch < C; ++ch) dst[ch] = vals[static_cast<std::size_t>(bestI) * C + ch];
           continue;
         }
-        if (o_.solver == Solver::Best) {  // copy the best re-weighted proposal (first on ties)
+        if (o_.solver == Solver::Best && pass_ == Pass::Solver) {  // copy the best re-weighted proposal (first on ties)
           int bestI = 0;
           for (int i = 1; i < m; ++i)
             if (wts[i] > wts[bestI]) bestI = i;
@@ -973,7 +1042,7 @@ class Engine {
           for (int ch = 0; ch < C; ++ch) mean[ch] += double(wts[i]) * vals[static_cast<std::size_t>(i) * C + ch];
         }
         for (int ch = 0; ch < C; ++ch) mean[ch] /= wsum;
-        if (o_.solver == Solver::Average) {
+        if (o_.solver == Solver::Average || pass_ == Pass::Average) {
           for (int ch = 0; ch < C; ++ch) dst[ch] = static_cast<float>(mean[ch]);
         } else {
           // Mode seeking: a few mean-shift steps from the weighted mean with a Cauchy
@@ -1021,6 +1090,26 @@ class Engine {
         }
       }
     });
+    if (repeats) {
+      // A voxel that copies the same exemplar pixel as its lower neighbour along x, y or
+      // z (a repeat: two slices copy one neighbourhood) takes the blend (reads only the
+      // first pass' arrays: deterministic).
+      parallelFor(static_cast<std::int64_t>(voxelCount()), [&](std::int64_t v) {
+        if (winId[v] < 0) return;
+        const int x = static_cast<int>(v % n[0]), y = static_cast<int>((v / n[0]) % n[1]),
+                  z = static_cast<int>(v / (static_cast<std::int64_t>(n[0]) * n[1]));
+        const int c[3] = {x, y, z};
+        bool rep = false;
+        for (int d = 0; d < 3 && !rep; ++d) {
+          if (c[d] == 0 && !o_.periodic) continue;
+          int q[3] = {x, y, z};
+          q[d] = (c[d] + n[d] - 1) % n[d];
+          rep = winId[lin(q[0], q[1], q[2])] == winId[v];
+        }
+        if (rep)
+          for (int ch = 0; ch < C; ++ch) out[v * C + ch] = blendVal[v * C + ch];
+      });
+    }
     S_.val = std::move(out);
   }
 
@@ -1436,6 +1525,14 @@ SynthResult Engine::run() {
     } else {
       upsampleValues(coarse);
       upsampleMatches(coarse, coarseEx);
+      if (o_.upsampleAverage) {
+        // --upsample-average: the first fine solid is the unit-weight mean of the values
+        // that the upsampled matches propose (all three orientations), not the trilinear one.
+        pass_ = Pass::Average;
+        o_.patchFalloff = 0;
+        optimise(nullptr, true);
+        pass_ = Pass::Solver;
+      }
       if (o_.histogramTransfer) histogramTransfer();
     }
     const bool ann = o_.search == SearchMode::Ann || level_ < o_.annLevels;
@@ -1450,7 +1547,15 @@ SynthResult Engine::run() {
       // both optimisation paths read o_.patchFalloff).
       const int startIts = o_.startFalloffIterations[level_ == 0 ? 0 : 1];
       o_.patchFalloff = userFalloff > 0 ? userFalloff : it < startIts ? o_.startFalloff : 0.0;
+      const bool finest = level_ == L - 1;
+      slicePenalty_ = (level_ > 0 && it == 0) ? o_.upsamplePenalty : 0.0;
+      // --final-blend: the last iterations of the finest level (Solver::Best, gather path)
+      pass_ = (finest && it + o_.finalBlend >= o_.iterations[level_] && o_.solver == Solver::Best && !framed())
+                  ? Pass::AxisBlend
+                  : Pass::Solver;
       optimise(&factors, false);
+      pass_ = Pass::Solver;
+      slicePenalty_ = 0;
       const double tOpt = isw.seconds();
       if (o_.histogramTransfer) histogramTransfer();
       recordEnergy(it, isw.seconds());

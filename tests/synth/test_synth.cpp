@@ -568,3 +568,48 @@ TEST(SynthEngine, StartFalloffAndAxisBalanceAreDeterministic) {
   bad.startFalloffIterations = {-1, 1};
   EXPECT_THROW(bad.validate(), Error);
 }
+
+// The final blend (default: the finest level's last iteration blends the orientations'
+// best proposals at voxels that would repeat their lower neighbour's exemplar pixel):
+// fewer identical neighbours than copying everywhere, the same bytes at one and two
+// threads (RGB, and with the other streak options), and the option checks.
+TEST(SynthEngine, FinalBlendBreaksRepeatsAndIsDeterministic) {
+  Exemplar ex;
+  ex.image = cellExemplar(64, 64, 5);
+  MetricsOptions mo;
+  mo.exemplarSize = 0;
+  mo.spacings = {1};
+  mo.samplesPerOrientation = 200;
+  mo.exemplarSamples = 100;
+  mo.periodic = true;
+  SynthOptions o = smallOptions(32, true);
+  o.iterations = {4, 3};
+  ASSERT_EQ(o.finalBlend, 1);
+  ASSERT_EQ(o.finalBlendWhere, BlendWhere::Repeats);
+  auto equalFraction = [&](const SynthOptions& opt) {
+    nlohmann::json g = computeMetrics(toSamples(synthesize(ex, opt).gray), {&ex.image, &ex.image, &ex.image}, mo)["gradient"];
+    return (g["x"]["equal_fraction"].get<double>() + g["y"]["equal_fraction"].get<double>() +
+            g["z"]["equal_fraction"].get<double>()) / 3;
+  };
+  SynthOptions copy = o;
+  copy.finalBlend = 0;
+  const double eDef = equalFraction(o), eCopy = equalFraction(copy);
+  std::printf("equal neighbours: final blend %.4f, copy %.4f\n", eDef, eCopy);
+  EXPECT_LT(eDef, eCopy);
+
+  Exemplar rgb;
+  rgb.image = blobExemplar(48, 48, 3);
+  SynthOptions s = smallOptions(32, true);
+  s.upsamplePenalty = 1;
+  s.upsampleAverage = true;
+  s.finalBlendWhere = BlendWhere::All;
+  auto [a, b] = atOneAndTwoThreads(rgb, s);
+  EXPECT_TRUE(a.rgb.data == b.rgb.data);
+  expectHistogramOf(a, rgb);
+  SynthOptions bad;
+  bad.finalBlend = -1;
+  EXPECT_THROW(bad.validate(), Error);
+  bad = SynthOptions{};
+  bad.upsamplePenalty = -1;
+  EXPECT_THROW(bad.validate(), Error);
+}

@@ -76,6 +76,8 @@ enum class SearchMode { KCoherence, Ann };
 // voting in the manner of Chen & Wang 2010 (a discrete solver: a voxel takes the exemplar
 // index most supported by the overlapping neighbourhoods), with Kopf's IRLS weights.
 enum class Solver { Average, Discrete, Best, Vote };
+// Where SynthOptions::finalBlend applies.
+enum class BlendWhere { All, Repeats };
 
 // One exemplar for one slice orientation.
 struct Exemplar {
@@ -179,6 +181,28 @@ struct SynthOptions {
   // balance), so that an orientation wins fewer (< 1) or more voxels. The guided stage
   // lowers the cross-section's (GuidedOptions::acrossWeight). Each in [0, 100].
   std::array<double, 3> axisWeights = {1.0, 1.0, 1.0};
+  // --final-blend K (default 1; docs/synthesis.md, "Streaks"): in the finest level's
+  // last K iterations a voxel may take the IRLS-weighted mean of each orientation's best
+  // proposal (the largest re-weighted weight among that orientation's windows covering
+  // it) instead of copying the overall best: one step of Kopf's average, over three
+  // values (0: off, every iteration copies as Solver::Best).
+  // --final-blend-where repeats (default): only at voxels whose best proposal is the same
+  // exemplar pixel as the best proposal of their lower neighbour along x, y or z, i.e.
+  // exactly the voxels that would repeat their neighbour (streaks: adjacent slices that
+  // copy one exemplar neighbourhood); every other voxel copies its best proposal. all: at
+  // every voxel (blurs: the spectrum at spacing 1 rises by 0.05-0.15). Only with
+  // Solver::Best and the gather optimisation (the framed scatter path, used with guidance
+  // frames, keeps copying the best).
+  int finalBlend = 1;
+  BlendWhere finalBlendWhere = BlendWhere::Repeats;
+  // --upsample-penalty p: in the first iteration of each finer level, the IRLS weight of a
+  // window whose match equals that of the same centre in an adjacent slice (both fine
+  // slices of a coarse one inherit it) is divided by 1 + p (0: off).
+  double upsamplePenalty = 0.0;
+  // --upsample-average: each finer level starts from the unit-weight mean of the values
+  // that the coherently upsampled matches propose (all orientations, as Kopf's average)
+  // instead of the trilinear upsampled solid.
+  bool upsampleAverage = false;
   double colourHistogramWeight = 1.0;  // --colour-histogram: lambda_c (0: off)
   double indexHistogramWeight = 4.0;   // --index-histogram: lambda_i (0: off)
   int histogramBins = 16;              // colour histogram bins per channel
