@@ -360,6 +360,7 @@ void run(SynthCli& a) {
   P["balance_axes"] = o.balanceAxes;
   P["final_blend"] = o.finalBlend;
   P["final_blend_where"] = a.finalBlendWhere;
+  P["final_blend_cap"] = o.finalBlendCap;
   P["upsample_penalty"] = o.upsamplePenalty;
   P["upsample_average"] = o.upsampleAverage;
   P["colour_histogram"] = o.colourHistogramWeight;
@@ -461,6 +462,9 @@ void registerSynth(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--final-blend-where", a->finalBlendWhere,
                   "repeats: only at voxels that would repeat their lower neighbour's exemplar pixel; all: everywhere")
+      ->capture_default_str();
+  sub->add_option("--final-blend-cap", a->o.finalBlendCap,
+                  "In the blend the best proposal counts at most this times the other orientations' best (0: no cap)")
       ->capture_default_str();
   sub->add_option("--upsample-penalty", a->o.upsamplePenalty,
                   "First iteration of finer levels: weight / (1 + p) for windows sharing the adjacent slice's match")

@@ -57,6 +57,7 @@ void SynthOptions::validate() const {
   if (startFalloffIterations[0] < 0 || startFalloffIterations[1] < 0)
     fail("--start-falloff-iterations must be >= 0 (got {} {})", startFalloffIterations[0], startFalloffIterations[1]);
   if (finalBlend < 0 || finalBlend > 100) fail("--final-blend must be in 0..100 (got {})", finalBlend);
+  if (!(finalBlendCap >= 0)) fail("--final-blend-cap must be >= 0 (got {})", finalBlendCap);
   if (!(upsamplePenalty >= 0)) fail("--upsample-penalty must be >= 0 (got {})", upsamplePenalty);
   if (!(modeBandwidth > 0)) fail("--mode-bandwidth must be > 0 (got {})", modeBandwidth);
   if (step < 1 || step > taps) fail("--step must be in 1..--taps (got {})", step);
@@ -962,9 +963,16 @@ class Engine {
           for (int j = 1; j < nb; ++j)
             if (wts[bi[j]] > wts[top]) top = bi[j];
           double ws = 0, acc[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+          // --final-blend-cap c > 0: the winner counts at most c x the largest weight of
+          // the other orientations' best proposals (a repeated window usually dominates).
+          double capW = 0;
+          for (int j = 0; j < nb; ++j)
+            if (bi[j] != top) capW = std::max(capW, double(wts[bi[j]]));
           for (int j = 0; j < nb; ++j) {
-            ws += wts[bi[j]];
-            for (int ch = 0; ch < C; ++ch) acc[ch] += double(wts[bi[j]]) * vals[static_cast<std::size_t>(bi[j]) * C + ch];
+            double wj = wts[bi[j]];
+            if (o_.finalBlendCap > 0 && bi[j] == top && nb > 1) wj = std::min(wj, o_.finalBlendCap * capW);
+            ws += wj;
+            for (int ch = 0; ch < C; ++ch) acc[ch] += wj * vals[static_cast<std::size_t>(bi[j]) * C + ch];
           }
           if (repeats) {  // best now, the blend kept for the second pass
             winId[lv] = ids[top];

@@ -596,6 +596,10 @@ TEST(SynthEngine, FinalBlendBreaksRepeatsAndIsDeterministic) {
   const double eDef = equalFraction(o), eCopy = equalFraction(copy);
   std::printf("equal neighbours: final blend %.4f, copy %.4f\n", eDef, eCopy);
   EXPECT_LT(eDef, eCopy);
+  SynthOptions capped = o;
+  capped.finalBlendCap = 4;
+  auto [c1, c2] = atOneAndTwoThreads(ex, capped);
+  EXPECT_TRUE(c1.gray.data == c2.gray.data);
 
   Exemplar rgb;
   rgb.image = blobExemplar(48, 48, 3);
@@ -608,6 +612,9 @@ TEST(SynthEngine, FinalBlendBreaksRepeatsAndIsDeterministic) {
   expectHistogramOf(a, rgb);
   SynthOptions bad;
   bad.finalBlend = -1;
+  EXPECT_THROW(bad.validate(), Error);
+  bad = SynthOptions{};
+  bad.finalBlendCap = -1;
   EXPECT_THROW(bad.validate(), Error);
   bad = SynthOptions{};
   bad.upsamplePenalty = -1;

@@ -193,8 +193,14 @@ struct SynthOptions {
   // every voxel (blurs: the spectrum at spacing 1 rises by 0.05-0.15). Only with
   // Solver::Best and the gather optimisation (the framed scatter path, used with guidance
   // frames, keeps copying the best).
+  // --final-blend-cap c > 0: in the blend the overall best proposal's weight is at most c
+  // times the largest weight of the other orientations' best proposals (0: no cap). The
+  // repeated window usually dominates its blend; c = 2..4 removes the remaining repeats
+  // (identical neighbours on gravel and grass 1.6 % instead of 4-5 %) for about +0.007 more
+  // on the s1 spectrum (docs/synthesis.md, "Streaks").
   int finalBlend = 1;
   BlendWhere finalBlendWhere = BlendWhere::Repeats;
+  double finalBlendCap = 0.0;
   // --upsample-penalty p: in the first iteration of each finer level, the IRLS weight of a
   // window whose match equals that of the same centre in an adjacent slice (both fine
   // slices of a coarse one inherit it) is divided by 1 + p (0: off).
