@@ -586,6 +586,7 @@ TEST(SynthEngine, FinalBlendBreaksRepeatsAndIsDeterministic) {
   o.iterations = {4, 3};
   ASSERT_EQ(o.finalBlend, 1);
   ASSERT_EQ(o.finalBlendWhere, BlendWhere::Repeats);
+  ASSERT_EQ(o.finalBlendCap, 4.0);
   auto equalFraction = [&](const SynthOptions& opt) {
     nlohmann::json g = computeMetrics(toSamples(synthesize(ex, opt).gray), {&ex.image, &ex.image, &ex.image}, mo)["gradient"];
     return (g["x"]["equal_fraction"].get<double>() + g["y"]["equal_fraction"].get<double>() +
@@ -596,10 +597,11 @@ TEST(SynthEngine, FinalBlendBreaksRepeatsAndIsDeterministic) {
   const double eDef = equalFraction(o), eCopy = equalFraction(copy);
   std::printf("equal neighbours: final blend %.4f, copy %.4f\n", eDef, eCopy);
   EXPECT_LT(eDef, eCopy);
-  SynthOptions capped = o;
-  capped.finalBlendCap = 4;
-  auto [c1, c2] = atOneAndTwoThreads(ex, capped);
+  SynthOptions uncapped = o;
+  uncapped.finalBlendCap = 0;
+  auto [c1, c2] = atOneAndTwoThreads(ex, uncapped);
   EXPECT_TRUE(c1.gray.data == c2.gray.data);
+  EXPECT_FALSE(c1.gray.data == synthesize(ex, o).gray.data);
 
   Exemplar rgb;
   rgb.image = blobExemplar(48, 48, 3);

@@ -28,7 +28,9 @@
 //     nearest to the proposals' mean-shift mode. By default the first iterations of each
 //     level weight proposals by a Gaussian falloff from their window's centre
 //     (SynthOptions::startFalloff, against block seams), and each orientation's weights
-//     are divided by their geometric mean (SynthOptions::balanceAxes, against streaks);
+//     are divided by their geometric mean (SynthOptions::balanceAxes, against streaks),
+//     and the finest level's last iteration blends the orientations' best proposals at
+//     voxels that would repeat their neighbour (SynthOptions::finalBlend, against streaks);
 //  3. optionally a per-channel CDF histogram transfer of the solid to the exemplar's
 //     (as the Prieto et al. 2012 re-implementation does after every iteration).
 // Coarse to fine over `levels` pyramid levels (solid size n / 2^(levels-1-l), exemplar
@@ -193,14 +195,15 @@ struct SynthOptions {
   // every voxel (blurs: the spectrum at spacing 1 rises by 0.05-0.15). Only with
   // Solver::Best and the gather optimisation (the framed scatter path, used with guidance
   // frames, keeps copying the best).
-  // --final-blend-cap c > 0: in the blend the overall best proposal's weight is at most c
-  // times the largest weight of the other orientations' best proposals (0: no cap). The
-  // repeated window usually dominates its blend; c = 2..4 removes the remaining repeats
-  // (identical neighbours on gravel and grass 1.6 % instead of 4-5 %) for about +0.007 more
-  // on the s1 spectrum (docs/synthesis.md, "Streaks").
+  // --final-blend-cap c > 0 (default 4): in the blend the overall best proposal's weight
+  // is at most c times the largest weight of the other orientations' best proposals (0: no
+  // cap). The repeated window usually dominates its blend; with c = 4 the identical
+  // neighbours on gravel and grass are 1.7-1.9 % instead of 4-5 % uncapped (9-12 % with
+  // --final-blend 0), for about +0.004 more on the s1 spectrum (docs/synthesis.md,
+  // "Streaks").
   int finalBlend = 1;
   BlendWhere finalBlendWhere = BlendWhere::Repeats;
-  double finalBlendCap = 0.0;
+  double finalBlendCap = 4.0;
   // --upsample-penalty p: in the first iteration of each finer level, the IRLS weight of a
   // window whose match equals that of the same centre in an adjacent slice (both fine
   // slices of a coarse one inherit it) is divided by 1 + p (0: off).
