@@ -27,12 +27,7 @@ using namespace anatex;
 
 namespace {
 ModelCoordinates instance(double bend, double belly, double spacing) {
-  PhantomOptions po;
-  po.shape = "scm";
-  po.bend = bend;
-  po.belly = belly;
-  po.spacing = spacing;
-  return phantomCoordinates(po);
+  return phantomCoordinates(scmInstance(bend, belly, spacing));
 }
 }  // namespace
 
@@ -42,9 +37,7 @@ int main(int argc, char** argv) {
   std::string previews = argc > 3 ? argv[3] : "";
   setThreadCount(0);
   ModelCoordinates A = instance(1.0, 1.0, spacing), B = instance(0.5, 1.15, spacing);
-  synth::GuidedMaterial mat;
-  mat.along = synth::stripeExemplar(64, 6, {200, 90, 80}, 1);
-  mat.across = synth::blobExemplar(64, 8, {210, 100, 90}, 2);
+  const synth::GuidedMaterial mat = synth::referenceFibres();
   nlohmann::json j;
   j["benchmark"] = "guided_correspondence";
   j["machine"] = machineDescription();

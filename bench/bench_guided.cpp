@@ -74,14 +74,11 @@ int main(int argc, char** argv) {
   Box3 box = boundingBox(model, 5.0);
   Grid grid = Grid::covering(box.lo, box.hi, spacing);
   ModelCoordinates mc = coordinatesFromMRep(model, which, grid, nullptr);
-  synth::GuidedMaterial mat;
-  mat.along = synth::stripeExemplar(64, 6, {200, 90, 80}, 1);
+  synth::GuidedMaterial mat = synth::referenceFibres();
   if (acrossKind != "blobs") {  // bundles 6 x 18 px
     mat.across = synth::ribbonExemplar(64, 6, 3, {210, 100, 90}, 2);
     // with -sheet, the sheet planes (du, e_v) see the bundles' length
     if (acrossKind == "ribbons-sheet") mat.sheet = synth::stripeExemplar(64, 18, {200, 90, 80}, 3);
-  } else {
-    mat.across = synth::blobExemplar(64, 8, {210, 100, 90}, 2);
   }
   std::size_t voxels = 0;
   for (auto v : mc.field.mask.data) voxels += v;

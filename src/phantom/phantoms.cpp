@@ -16,6 +16,15 @@ namespace anatex {
 
 std::vector<std::string> phantomShapes() { return {"ellipsoid", "scm", "mandible", "thyroid"}; }
 
+PhantomOptions scmInstance(double bend, double belly, double spacing) {
+  PhantomOptions po;
+  po.shape = "scm";
+  po.bend = bend;
+  po.belly = belly;
+  po.spacing = spacing;
+  return po;
+}
+
 void PhantomOptions::validate() const {
   auto shapes = phantomShapes();
   if (std::find(shapes.begin(), shapes.end(), shape) == shapes.end())

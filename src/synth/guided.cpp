@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 
 #include "anatex/core/error.h"
+#include "anatex/synth/exemplars.h"
 #include "anatex/core/parallel.h"
 #include "anatex/synth/colour_transfer.h"
 
@@ -33,6 +34,13 @@ std::string toString(Orient o) {
     case Orient::Full: break;
   }
   return "full";
+}
+
+GuidedMaterial referenceFibres() {
+  GuidedMaterial mat;
+  mat.along = stripeExemplar(64, 6, {200, 90, 80}, 1);
+  mat.across = blobExemplar(64, 8, {210, 100, 90}, 2);
+  return mat;
 }
 
 void GuidedOptions::validate() const {

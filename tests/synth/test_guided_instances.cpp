@@ -17,20 +17,10 @@ using namespace anatex;
 
 namespace {
 ModelCoordinates scm(double bend, double belly, double spacing) {
-  PhantomOptions po;
-  po.shape = "scm";
-  po.bend = bend;
-  po.belly = belly;
-  po.spacing = spacing;
-  return phantomCoordinates(po);
+  return phantomCoordinates(scmInstance(bend, belly, spacing));
 }
 
-synth::GuidedMaterial fibres() {
-  synth::GuidedMaterial mat;
-  mat.along = synth::stripeExemplar(64, 6, {200, 90, 80}, 1);
-  mat.across = synth::blobExemplar(64, 8, {210, 100, 90}, 2);
-  return mat;
-}
+synth::GuidedMaterial fibres() { return synth::referenceFibres(); }
 }  // namespace
 
 TEST(GuidedInstances, ModelInitialisationMakesTwoShapesCorrespond) {

@@ -51,9 +51,7 @@ TEST_P(GuidedRealMuscle, FibresFollowTheAutochthonMuscle) {
   const ModelCoordinates mc = coordinatesFromLabel(mask);
   const double coordSeconds = sw.seconds();
 
-  synth::GuidedMaterial mat;
-  mat.along = synth::stripeExemplar(64, 6, {200, 90, 80}, 1);  // fibres along image x
-  mat.across = synth::blobExemplar(64, 8, {210, 100, 90}, 2);
+  const synth::GuidedMaterial mat = synth::referenceFibres();  // fibres along image x, bundles across
   auto error = [&](synth::Orient orient, double& seconds) {
     synth::GuidedOptions go;
     go.orient = orient;

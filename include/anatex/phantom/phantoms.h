@@ -44,6 +44,9 @@ struct PhantomOptions {
 
 std::vector<std::string> phantomShapes();
 
+// The scm phantom's options for an instance of another shape (bend, belly) at spacing mm.
+PhantomOptions scmInstance(double bend, double belly, double spacing);
+
 struct Phantom {
   MRep model;
   MaskVolume label;

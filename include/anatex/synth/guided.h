@@ -72,6 +72,10 @@ struct GuidedMaterial {
   float transitionThreshold = 0.25f;
 };
 
+// The generated fibre material the guided benchmarks and tests measure by: stripes along
+// (64 px, period 6, fibres along image x) and round bundles across (blobs, period 8).
+GuidedMaterial referenceFibres();
+
 struct GuidedOptions {
   SynthOptions synth;      // the engine's options; `size` is set by the driver
   Orient orient = Orient::Full;
