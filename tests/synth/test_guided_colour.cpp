@@ -57,10 +57,7 @@ double offPalette(const Volume<RGB8>& tex, const MaskVolume& mask, const std::ve
 // copies), but the engine's per-channel histogram transfer matches each channel to the
 // pooled histogram of both and so makes colours that neither exemplar has.
 TEST(GuidedColour, TransferKeepsTheTextureInTheExemplarsPalette) {
-  PhantomOptions po;
-  po.shape = "scm";
-  po.spacing = 1.5;
-  const ModelCoordinates mc = phantomCoordinates(po);
+  const ModelCoordinates mc = phantomCoordinates(scmInstance(1.0, 1.0, 1.5));
   synth::GuidedMaterial mat;
   mat.along = synth::stripeExemplar(64, 6, {220, 80, 70}, 1);
   mat.across = synth::blobExemplar(64, 8, {60, 150, 210}, 2);

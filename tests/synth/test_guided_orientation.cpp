@@ -110,10 +110,7 @@ TEST(GuidedOrientation, FullAlsoOrientsTheCrossSectionAndDuDoesNot) {
 // the luminance changes less along du (continuity), at the cost of the cross-section's
 // likeness to `across` (docs/synthesis.md, "Cross-section weight").
 TEST(GuidedOrientation, LowerCrossSectionWeightMakesFibresContinuous) {
-  PhantomOptions po;
-  po.shape = "scm";
-  po.spacing = 1.0;
-  const ModelCoordinates mc = phantomCoordinates(po);
+  const ModelCoordinates mc = phantomCoordinates(scmInstance(1.0, 1.0, 1.0));
   synth::GuidedMaterial mat;
   mat.along = synth::stripeExemplar(64, 6, {220, 220, 220}, 1);
   mat.across = synth::blobExemplar(64, 8, {220, 220, 220}, 2);
