@@ -6,9 +6,9 @@
 #include <Eigen/Geometry>
 
 #include "anatex/core/error.h"
-#include "anatex/synth/exemplars.h"
 #include "anatex/core/parallel.h"
 #include "anatex/synth/colour_transfer.h"
+#include "anatex/synth/exemplars.h"
 
 namespace anatex::synth {
 

@@ -69,6 +69,9 @@ TEST(Orientation, CrossSectionFigureMeasuresTheRollAboutDu) {
   EXPECT_GT(fit.cross.voxels, 1000u);
   EXPECT_LT(fit.fibre.medianDegrees, 3.0);
   EXPECT_LT(fit.cross.medianDegrees, 3.0);
+  // continuity: constant along du, changing along e_v (period 13, amplitude 40)
+  EXPECT_LT(fit.alongDifference, 0.5);
+  EXPECT_GT(fit.acrossDifference, 5.0);
   // the fibre figure is the same function
   EXPECT_DOUBLE_EQ(orientationError(tex, mask, du, constant(g, {0, 1, 0})).medianDegrees, fit.fibre.medianDegrees);
   // rolled by 90 degrees: the fibres still run along du, the cross-section is across
