@@ -231,6 +231,7 @@ void runScene(const RunArgs& a) {
     }
     go.orient = synth::parseOrient(S.material.orient);
     go.colourTransfer = S.material.colourTransfer;
+    go.acrossWeight = S.material.acrossWeight;
     // One exemplar per region (material.regions.exemplars): a region atlas whose tiles
     // eq. 2 switches by the transition field (synth/material.h).
     std::optional<synth::RegionAtlas> atlas;

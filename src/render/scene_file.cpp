@@ -38,7 +38,7 @@ fs::path resolve(const fs::path& dir, const std::string& p) { return resolvePath
 SceneMaterial parseMaterial(const Ctx& c, const json& j, const std::string& field, const fs::path& dir) {
   expectObject(c, j, field,
                {"exemplar", "exemplar_across", "exemplar_sheet", "colour", "period", "orient", "colour_transfer",
-                "regions"});
+                "across_weight", "regions"});
   SceneMaterial m;
   const bool regionExemplars = j.contains("regions") && j["regions"].is_object() && j["regions"].contains("exemplars");
   if (j.contains("exemplar") && regionExemplars)
@@ -63,6 +63,10 @@ SceneMaterial parseMaterial(const Ctx& c, const json& j, const std::string& fiel
       c.bad(sub(field, "orient"), "expected \"full\", \"du\" or \"none\", got \"" + m.orient + "\"");
   }
   if (j.contains("colour_transfer")) m.colourTransfer = getBool(c, j["colour_transfer"], sub(field, "colour_transfer"));
+  if (j.contains("across_weight")) {
+    m.acrossWeight = getNumber(c, j["across_weight"], sub(field, "across_weight"));
+    if (!(m.acrossWeight >= 0 && m.acrossWeight <= 1)) c.bad(sub(field, "across_weight"), "must be in [0, 1]");
+  }
   if (j.contains("regions")) {
     const std::string f = sub(field, "regions");
     const json& r = j["regions"];

@@ -291,6 +291,9 @@ TEST_F(RunScene, WrongTypeIsRefusedNamingTheField) {
   s = goodScene();
   s["structures"][1]["material"]["exemplar_sheet"] = "generated:waves";
   expectRefused(s, {"structures[1].material.exemplar_sheet", "generated:waves", "generated:ribbons"});
+  s = goodScene();
+  s["structures"][1]["material"]["across_weight"] = 2;
+  expectRefused(s, {"structures[1].material.across_weight", "[0, 1]"});
 }
 
 TEST_F(RunScene, AbsentLabelValueIsRefusedListingTheValuesPresent) {
@@ -345,14 +348,16 @@ TEST(SceneFile, DefaultsAndResolvedPaths) {
   EXPECT_EQ(s.exemplarSize, 64);
   EXPECT_TRUE(s.ct.empty());
   EXPECT_FALSE(s.structures[0].material.exemplarSheet.has_value());
+  EXPECT_DOUBLE_EQ(s.structures[0].material.acrossWeight, 1.0);
   // per-plane exemplars: exemplar_sheet resolved like the others; generated:ribbons
   const json k = json::parse(R"({"structures": [{"name": "a", "label": "l.nii.gz", "value": 1,
       "material": {"exemplar": "generated:stripes", "exemplar_across": "generated:ribbons",
-                   "exemplar_sheet": "ex/sheet.png"}}]})");
+                   "exemplar_sheet": "ex/sheet.png", "across_weight": 0.7}}]})");
   const anatex::Scene t = anatex::parseScene(k, "/d/scene.json");
   ASSERT_TRUE(t.structures[0].material.exemplarSheet.has_value());
   EXPECT_EQ(t.structures[0].material.exemplarSheet->path, fs::path("/d/ex/sheet.png"));
   EXPECT_EQ(t.structures[0].material.exemplarAcross->generated, "ribbons");
+  EXPECT_DOUBLE_EQ(t.structures[0].material.acrossWeight, 0.7);
 }
 
 // ------------------------------------------------------------------ TotalSegmentator

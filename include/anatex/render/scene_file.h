@@ -45,6 +45,7 @@ struct SceneMaterial {
   double period = 8;                            // "period": px, of generated exemplars
   std::string orient = "full";                  // "orient": "full", "du" or "none"
   bool colourTransfer = true;                   // "colour_transfer"
+  double acrossWeight = 1.0;                    // "across_weight" (synth/guided.h, GuidedOptions::acrossWeight)
   std::optional<RegionOptions> regions;         // "regions": {"axis", "thresholds", "transition_width"}
   // "regions": {"exemplars": [...], "exemplars_across": [...]}: one exemplar per region,
   // region 1 first (synth/material.h RegionExemplar: a string, or an object with
