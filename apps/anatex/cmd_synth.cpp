@@ -292,9 +292,12 @@ void run(SynthCli& a) {
   if (!a.startFalloffIterations.empty()) o.startFalloffIterations = {a.startFalloffIterations[0], a.startFalloffIterations[1]};
   if (!a.iterations.empty()) o.iterations = a.iterations;
   else if (static_cast<int>(o.iterations.size()) != o.levels) {
+    // Steps per level, coarse first, for the finest three (6 4 3); a finer level's first
+    // step is its upsampling projection, which --iterations does not count.
     std::vector<int> def = {6, 4, 3};
     o.iterations.assign(o.levels, 3);
     for (int l = 0; l < o.levels && l < 3; ++l) o.iterations[o.levels - 1 - l] = def[2 - l];
+    for (int l = 1; l < o.levels; ++l) o.iterations[l] -= 1;
   }
   o.axes = {false, false, false};
   for (char c : a.axes) {
@@ -430,7 +433,7 @@ void registerSynth(CLI::App& app) {
       ->each([a](const std::string&) { a->sizeGiven = true; });
   sub->add_flag("--periodic", a->o.periodic, "Periodic (tileable) solid; default bounded");
   sub->add_option("--levels", a->o.levels, "Pyramid levels")->capture_default_str();
-  sub->add_option("--iterations", a->iterations, "Iterations per level, coarse first (default 6 4 3)");
+  sub->add_option("--iterations", a->iterations, "Optimisation iterations per level, coarse first, after each finer level's upsampling projection (default 6 3 2)");
   sub->add_option("--taps", a->o.taps, "Neighbourhood size N (N x N)")->capture_default_str();
   sub->add_option("--step", a->o.step, "Centre spacing in slice planes")->capture_default_str();
   sub->add_option("--r", a->o.r, "Robust energy exponent (IRLS)")->capture_default_str();
@@ -451,7 +454,7 @@ void registerSynth(CLI::App& app) {
                   "Falloff sigma in the first iterations of each level (when --patch-falloff is 0); 0 = off")
       ->capture_default_str();
   sub->add_option("--start-falloff-iterations", a->startFalloffIterations,
-                  "Iterations that use --start-falloff: of the coarsest level, of each finer level (default 3 1)")
+                  "Iterations that use --start-falloff: of the coarsest level, of each finer level after its upsampling projection, which always does (default 3 0)")
       ->expected(2);
   sub->add_flag("--no-balance-axes", a->noBalanceAxes, "Do not balance the slice orientations' weights");
   sub->add_option("--across-weight", a->acrossWeight,
@@ -467,7 +470,7 @@ void registerSynth(CLI::App& app) {
                   "In the blend the best proposal counts at most this times the other orientations' best (0: no cap)")
       ->capture_default_str();
   sub->add_option("--upsample-penalty", a->o.upsamplePenalty,
-                  "First iteration of finer levels: weight / (1 + p) for windows sharing the adjacent slice's match")
+                  "Upsampling projection of finer levels: weight / (1 + p) for windows sharing the adjacent slice's match")
       ->capture_default_str();
   sub->add_flag("--upsample-average", a->o.upsampleAverage,
                 "Start finer levels from the mean of the upsampled matches' proposals, not trilinear values");

@@ -117,6 +117,9 @@ nlohmann::json SynthResult::toJson() const {
                            {"exemplar_own", l.exemplarOwn},
                            {"entry_energy", l.entryEnergy},
                            {"entry_normalised", l.entryNormalised},
+                           {"interpolated_energy", l.interpolatedEnergy},
+                           {"interpolated_normalised", l.interpolatedNormalised},
+                           {"upsample_seconds", l.upsampleSeconds},
                            {"final_energy", l.finalEnergy},
                            {"final_normalised", l.finalNormalised}});
   j["coverage"] = coverage;
@@ -175,7 +178,7 @@ class Engine {
   std::array<int, 2> finestSize_{0, 0};
   // What optimise() does with the proposals of a voxel: the solver of the options, the
   // IRLS-weighted mean of each orientation's best proposal (SynthOptions::finalBlend), or
-  // the plain weighted mean of all of them (SynthOptions::upsampleAssemble).
+  // the plain weighted mean of all of them (SynthOptions::upsampleAverage).
   enum class Pass { Solver, AxisBlend, Average };
   Pass pass_ = Pass::Solver;
   double slicePenalty_ = 0;  // SynthOptions::upsamplePenalty while it applies, else 0
@@ -653,7 +656,9 @@ class Engine {
   }
 
   // Energy of the current matches, reduced in slot order.
-  void recordEnergy(int iteration, double seconds) {
+  void recordEnergy(int iteration, double seconds) { result_.iterations.push_back(energyOfMatches(iteration, seconds)); }
+
+  IterationRecord energyOfMatches(int iteration, double seconds) const {
     double sumRms = 0, sumKopf = 0, sumNorm = 0;
     std::size_t count = 0;
     const double taps = double(o_.taps) * o_.taps * S_.C;
@@ -681,7 +686,7 @@ class Engine {
     r.normalisedEnergy = count ? sumNorm / count : 0;
     r.kopfEnergy = count ? sumKopf / count : 0;
     r.seconds = seconds;
-    result_.iterations.push_back(r);
+    return r;
   }
 
   // ---------------------------------------------------------------- histograms
@@ -1514,7 +1519,7 @@ class Engine {
 SynthResult Engine::run() {
   const int L = o_.levels;
   int totalIt = 0, doneIt = 0;
-  for (int it : o_.iterations) totalIt += it;
+  for (int l = 0; l < L; ++l) totalIt += o_.iterations[l] + (l > 0);
   LevelState coarse;
   std::array<const ExemplarLevel*, 3> coarseEx{nullptr, nullptr, nullptr};
   const double userFalloff = o_.patchFalloff;
@@ -1528,9 +1533,45 @@ SynthResult Engine::run() {
     S_ = std::move(st);
     buildActive();
     randomInit();
+    const bool ann = o_.search == SearchMode::Ann || level_ < o_.annLevels;
+    const bool finest = level_ == L - 1;
+    // One step of the optimisation (Kopf 2007 section 3.2): a search (the energy of the
+    // solid entering the step; `key` keys its random candidates), the histogram factors,
+    // the optimisation (falloff sigma `falloff`) and the histogram transfer.
+    IterationRecord searched;
+    double tSearch = 0, tHist = 0, tOpt = 0;
+    auto step = [&](int key, int iteration, double falloff, double penalty, Pass pass) {
+      Stopwatch isw;
+      search(key, ann);
+      tSearch = isw.seconds();
+      searched = energyOfMatches(iteration, 0);
+      auto factors = histogramFactors();
+      tHist = isw.seconds();
+      o_.patchFalloff = falloff;  // o_ is the engine's own copy; both optimisation paths read it
+      slicePenalty_ = penalty;
+      pass_ = pass;
+      optimise(&factors, false);
+      pass_ = Pass::Solver;
+      slicePenalty_ = 0;
+      tOpt = isw.seconds();
+      if (o_.histogramTransfer) histogramTransfer();
+      searched.seconds = isw.seconds();
+      searched.searchSeconds = tSearch;
+      searched.optimiseSeconds = tOpt - tHist;
+      searched.histogramSeconds = (tHist - tSearch) + (searched.seconds - tOpt);
+      ++doneIt;
+      progress_.update("synthesis", double(doneIt) / totalIt);
+    };
+    LevelRecord lr;
     if (level_ == 0) {
       randomMatches();
     } else {
+      // Upsampling: the coarser solid interpolated trilinearly (Kopf 2007: each level
+      // starts from the upsampled previous one), its matches upsampled coherently (the
+      // first search's k-coherence seeds), then one projection: a search on the
+      // interpolated solid and a copy of its matches with the start falloff, which puts
+      // exemplar detail into the blurred solid. The level's records start after it.
+      Stopwatch usw;
       upsampleValues(coarse);
       upsampleMatches(coarse, coarseEx);
       if (o_.upsampleAverage) {
@@ -1542,47 +1583,33 @@ SynthResult Engine::run() {
         pass_ = Pass::Solver;
       }
       if (o_.histogramTransfer) histogramTransfer();
+      step(0, -1, userFalloff > 0 ? userFalloff : o_.startFalloff, o_.upsamplePenalty, Pass::Solver);
+      lr.interpolatedEnergy = searched.energy;
+      lr.interpolatedNormalised = searched.normalisedEnergy;
+      lr.upsampleSeconds = usw.seconds();
     }
-    const bool ann = o_.search == SearchMode::Ann || level_ < o_.annLevels;
+    const int keyOffset = level_ > 0 ? 1 : 0;  // the projection took search key 0
     for (int it = 0; it < o_.iterations[level_]; ++it) {
-      Stopwatch isw;
-      search(it, ann);
-      const double tSearch = isw.seconds();
-      auto factors = histogramFactors();
-      const double tHist = isw.seconds();
       // The falloff of this iteration: --patch-falloff where set, else --start-falloff in
-      // the first --start-falloff-iterations of the level (o_ is the engine's own copy;
-      // both optimisation paths read o_.patchFalloff).
+      // the first --start-falloff-iterations of the level (after the projection).
       const int startIts = o_.startFalloffIterations[level_ == 0 ? 0 : 1];
-      o_.patchFalloff = userFalloff > 0 ? userFalloff : it < startIts ? o_.startFalloff : 0.0;
-      const bool finest = level_ == L - 1;
-      slicePenalty_ = (level_ > 0 && it == 0) ? o_.upsamplePenalty : 0.0;
+      const double falloff = userFalloff > 0 ? userFalloff : it < startIts ? o_.startFalloff : 0.0;
       // --final-blend: the last iterations of the finest level (Solver::Best, gather path)
-      pass_ = (finest && it + o_.finalBlend >= o_.iterations[level_] && o_.solver == Solver::Best && !framed())
-                  ? Pass::AxisBlend
-                  : Pass::Solver;
-      optimise(&factors, false);
-      pass_ = Pass::Solver;
-      slicePenalty_ = 0;
-      const double tOpt = isw.seconds();
-      if (o_.histogramTransfer) histogramTransfer();
-      recordEnergy(it, isw.seconds());
-      result_.iterations.back().searchSeconds = tSearch;
-      result_.iterations.back().optimiseSeconds = tOpt - tHist;
-      result_.iterations.back().histogramSeconds = (tHist - tSearch) + (isw.seconds() - tOpt);
-      ++doneIt;
-      progress_.update("synthesis", double(doneIt) / totalIt);
+      const Pass pass = (finest && it + o_.finalBlend >= o_.iterations[level_] && o_.solver == Solver::Best && !framed())
+                            ? Pass::AxisBlend
+                            : Pass::Solver;
+      step(it + keyOffset, it, falloff, 0.0, pass);
+      result_.iterations.push_back(searched);
     }
     // A search on the level's output: its energy (record K), the matches that seed the
     // next level's k-coherence search, and for the last level the final figures.
     {
       Stopwatch isw;
-      search(o_.iterations[level_], ann);
+      search(o_.iterations[level_] + keyOffset, ann);
       recordEnergy(o_.iterations[level_], isw.seconds());
       result_.iterations.back().searchSeconds = isw.seconds();
     }
     {
-      LevelRecord lr;
       lr.level = level_;
       lr.size = S_.d[0];
       lr.iterations = o_.iterations[level_];

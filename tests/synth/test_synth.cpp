@@ -246,9 +246,8 @@ TEST(SynthEngine, VoteSolverAndPatchFalloffAreDeterministicAndMatchTheHistogram)
   flat.patchFalloff = 0;
   flat.startFalloff = 0;  // flat weights in every iteration
   EXPECT_FALSE(synthesize(ex, flat).rgb.data == a.rgb.data);
-  // The falloff with the default solver: the energy falls within each level, except at
-  // the first iteration after upsampling (the rise documented in synthesis.md, Known
-  // limits, which the falloff makes visible on this exemplar), and ends below the flat
+  // The falloff with the default solver: the energy falls within each level, from the
+  // level's entry (after the upsampling projection) on, and ends below the flat
   // weighting's (same gray exemplar as EnergyFallsWithinEachLevel).
   o.solver = Solver::Best;
   o.iterations = {4, 3};
@@ -257,7 +256,7 @@ TEST(SynthEngine, VoteSolverAndPatchFalloffAreDeterministicAndMatchTheHistogram)
   SynthResult r = synthesize(gray, o);
   for (const auto& it : r.iterations) std::printf("level %d it %d energy %.3f\n", it.level, it.iteration, it.energy);
   for (std::size_t i = 1; i < r.iterations.size(); ++i)
-    if (r.iterations[i].level == r.iterations[i - 1].level && r.iterations[i].iteration > (r.iterations[i].level > 0 ? 1 : 0))
+    if (r.iterations[i].level == r.iterations[i - 1].level)
       EXPECT_LE(r.iterations[i].energy, r.iterations[i - 1].energy * 1.02) << "iteration record " << i;
   flat.solver = Solver::Best;
   flat.iterations = o.iterations;
@@ -268,11 +267,12 @@ TEST(SynthEngine, VoteSolverAndPatchFalloffAreDeterministicAndMatchTheHistogram)
 }
 
 // Every level of K iterations records K + 1 energies: record 0 measures the solid the
-// level starts from, records 1..K the solid after each iteration (K: the level's output).
-// From record 1 on the energy falls within every level (record 0 of a finer level is the
-// blurred, upsampled solid, which Kopf's energy rates low; docs/synthesis.md). The
-// normalised energy (divided by the exemplar level's own figure) and the per-level
-// summary are filled in.
+// level starts from (a finer level's after its upsampling projection), records 1..K the
+// solid after each iteration (K: the level's output). The energy falls at every record
+// of every level (2 % slack: the k-coherence search is approximate). A finer level also
+// records the interpolated coarser solid's energy, often below the entry: Kopf's energy
+// rates blur low (docs/synthesis.md, "Energy report"). The normalised energy (divided by
+// the exemplar level's own figure) and the per-level summary are filled in.
 TEST(SynthEngine, EnergyFallsWithinEachLevel) {
   Exemplar ex;
   ex.image = blobExemplar(48, 48, 1);
@@ -284,10 +284,14 @@ TEST(SynthEngine, EnergyFallsWithinEachLevel) {
     std::printf("level %d it %d energy %.3f normalised %.3f\n", it.level, it.iteration, it.energy, it.normalisedEnergy);
   for (std::size_t i = 1; i < r.iterations.size(); ++i) {
     EXPECT_GT(r.iterations[i].normalisedEnergy, 0.0);
-    if (r.iterations[i].level == r.iterations[i - 1].level && r.iterations[i].iteration > 1)
+    if (r.iterations[i].level == r.iterations[i - 1].level)
       EXPECT_LE(r.iterations[i].energy, r.iterations[i - 1].energy * 1.02) << "iteration record " << i;
   }
   EXPECT_LT(r.iterations[4].energy, r.iterations[0].energy);  // level 0: output below the random start
+  EXPECT_LT(r.iterations[8].energy, r.iterations[5].energy);  // level 1: output below its entry
+  EXPECT_EQ(r.levels[0].interpolatedEnergy, 0.0);             // the coarsest level is not upsampled
+  EXPECT_GT(r.levels[1].interpolatedEnergy, 0.0);
+  EXPECT_NEAR(r.levels[1].interpolatedNormalised, r.levels[1].interpolatedEnergy / r.levels[1].exemplarOwn, 1e-9);
   ASSERT_EQ(r.levels.size(), 2u);
   for (int l = 0; l < 2; ++l) {
     const LevelRecord& L = r.levels[l];
@@ -301,6 +305,7 @@ TEST(SynthEngine, EnergyFallsWithinEachLevel) {
   }
   nlohmann::json j = r.toJson();
   ASSERT_EQ(j["levels"].size(), 2u);
+  EXPECT_TRUE(j["levels"][1].contains("interpolated_energy"));
   EXPECT_TRUE(j["iterations"][0].contains("normalised_energy"));
 }
 

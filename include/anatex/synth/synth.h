@@ -139,7 +139,11 @@ struct SynthOptions {
   bool periodic = false;    // --periodic: toroidal (tileable) domain; else bounded
   std::uint64_t seed = 1;   // --seed
   int levels = 3;           // --levels: pyramid levels, coarse to fine
-  std::vector<int> iterations = {6, 4, 3};  // --iterations: per level, coarse first
+  // --iterations: optimisation iterations per level, coarse first. Each finer level
+  // first takes its upsampling (trilinear interpolation of the coarser solid, then one
+  // projection: a search on the interpolated solid and a copy of the matches, with the
+  // start falloff), which is not counted here; see LevelRecord.
+  std::vector<int> iterations = {6, 3, 2};
   int taps = 8;             // --taps: neighbourhood N (N x N), even
   int step = 2;             // --step: centre spacing in the slice plane (Kopf's "step 2")
   double r = 0.8;           // --r: robust exponent of the energy (IRLS)
@@ -163,16 +167,18 @@ struct SynthOptions {
   // al. 2005, "Texture optimization for example-based synthesis").
   double patchFalloff = 0.0;
   // --start-falloff: the falloff sigma (as --patch-falloff) used, when --patch-falloff is
-  // 0, in the first iterations of each level only: startFalloffIterations[0] of the
-  // coarsest, [1] of every finer level (--start-falloff-iterations A B). Those iterations
-  // assemble a level's structure from random values or from the blurred, upsampled
-  // coarser solid; with flat weights one low-distance (often flat) window wins its whole
-  // footprint there, and the axis-aligned blocks it leaves are kept by the later
-  // iterations and inherited by the finer levels (ihc, brick). The later iterations keep
+  // 0, in the steps that assemble a level's structure only: the first
+  // startFalloffIterations[0] iterations of the coarsest level, the upsampling projection
+  // of every finer level and its first startFalloffIterations[1] iterations after it
+  // (--start-falloff-iterations A B). Those steps assemble a level's structure from random
+  // values or from the blurred, interpolated coarser solid; with flat weights one
+  // low-distance (often flat) window wins its whole footprint there, and the axis-aligned
+  // blocks it leaves are kept by the later iterations and inherited by the finer levels
+  // (ihc, brick). The later iterations keep
   // flat weights, which copy coherent 8 x 8 patches (a falloff in every iteration turns
   // gravel and grass into a mosaic of 2 x 2 cells). 0: off. See docs/synthesis.md, "Seams".
   double startFalloff = 0.15;
-  std::array<int, 2> startFalloffIterations = {3, 1};
+  std::array<int, 2> startFalloffIterations = {3, 0};
   // --balance-axes (default on; --no-balance-axes): each slice orientation's IRLS weights
   // are divided by their geometric mean over that orientation's centres, so that the
   // orientations win comparable shares of the voxels. Without it one orientation (z on
@@ -204,9 +210,9 @@ struct SynthOptions {
   int finalBlend = 1;
   BlendWhere finalBlendWhere = BlendWhere::Repeats;
   double finalBlendCap = 4.0;
-  // --upsample-penalty p: in the first iteration of each finer level, the IRLS weight of a
-  // window whose match equals that of the same centre in an adjacent slice (both fine
-  // slices of a coarse one inherit it) is divided by 1 + p (0: off).
+  // --upsample-penalty p: in the upsampling projection of each finer level, the IRLS
+  // weight of a window whose match equals that of the same centre in an adjacent slice
+  // (both fine slices of a coarse one inherit it) is divided by 1 + p (0: off).
   double upsamplePenalty = 0.0;
   // --upsample-average: each finer level starts from the unit-weight mean of the values
   // that the coherently upsampled matches propose (all orientations, as Kopf's average)
@@ -228,8 +234,9 @@ struct SynthOptions {
 // sqrt(||s - e||^2 / (N^2 C)) (8-bit units, all channels incl. the feature) between each
 // slice neighbourhood of the current solid and its match. Each level of K iterations has
 // K + 1 records: iteration i < K measures the solid entering iteration i (record 0: the
-// random or upsampled solid), iteration K the level's output (a search after its last
-// iteration; the last level's is the final measurement of the output solid).
+// random solid of the coarsest level, the upsampled solid of a finer one, i.e. after its
+// projection), iteration K the level's output (a search after its last iteration; the
+// last level's is the final measurement of the output solid).
 struct IterationRecord {
   int level = 0, iteration = 0, size = 0;  // size: the level's x dimension
   Index3 dims{0, 0, 0};                    // the level's dimensions
@@ -253,6 +260,12 @@ struct LevelRecord {
   // deterministic sample of up to 256 anchors, nearest found in PCA space).
   double exemplarOwn = 0;
   double entryEnergy = 0, entryNormalised = 0;  // record 0: the solid the level starts from
+  // Finer levels: the energy of the interpolated coarser solid, measured by the search of
+  // the upsampling projection (0 on the coarsest level). Kopf's energy rates blurred
+  // solids low, so it is below entryEnergy: the projection copies exemplar detail into
+  // the interpolated solid (docs/synthesis.md, "Energy report").
+  double interpolatedEnergy = 0, interpolatedNormalised = 0;
+  double upsampleSeconds = 0;  // interpolation, projection and histogram transfer
   double finalEnergy = 0, finalNormalised = 0;  // record K: the level's output
 };
 
