@@ -3,7 +3,9 @@
 // frames (as from coords/frames.h) are zero outside the structure.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "anatex/core/error.h"
 #include "anatex/phantom/phantoms.h"
@@ -18,7 +20,7 @@ namespace {
 // ribbons: the across exemplar is oriented (flattened bundles long along its image x)
 // instead of round blobs, and the sheet planes (du, e_v) see the bundles' length.
 synth::FrameOrientation frameError(const Vec3& du, const Vec3& dv, synth::Orient orient, double tubeHalf = 0,
-                                   bool ribbons = false) {
+                                   bool ribbons = false, std::uint64_t seed = 1) {
   Grid g;
   g.size = {40, 40, 40};
   CoordinateField f;
@@ -54,11 +56,12 @@ synth::FrameOrientation frameError(const Vec3& du, const Vec3& dv, synth::Orient
   synth::GuidedOptions go;
   go.orient = orient;
   go.synth.exemplarSize = 64;
+  go.synth.seed = seed;
   synth::GuidedResult r = synth::synthesizeGuided(f, fr, nullptr, mat, go);
   return synth::frameOrientation(r.texture, f.mask, fr.du, fr.dv);
 }
-double fibreError(const Vec3& du, const Vec3& dv, synth::Orient orient, double tubeHalf = 0) {
-  return frameError(du, dv, orient, tubeHalf).fibre.medianDegrees;
+double fibreError(const Vec3& du, const Vec3& dv, synth::Orient orient, double tubeHalf = 0, std::uint64_t seed = 1) {
+  return frameError(du, dv, orient, tubeHalf, false, seed).fibre.medianDegrees;
 }
 }  // namespace
 
@@ -74,15 +77,22 @@ TEST(GuidedOrientation, FibresFollowAnInPlaneObliqueFrame) {
 
 TEST(GuidedOrientation, FibresFollowAThinObliqueTube) {
   // the margin the engine synthesises around the tube has no frame of its own: it must
-  // take the tube's, or thin tilted structures lose their orientation
+  // take the tube's, or thin tilted structures lose their orientation. A tube 3 voxels
+  // thick varies with the seed (seeds 1-9: full 3.4-11.1 degrees, none 48-57), so the
+  // figures are medians over three seeds.
   Vec3 du = Vec3(1, 1, 1).normalized(), dv = Vec3(-1, 1, 0).normalized();
-  double full = fibreError(du, dv, synth::Orient::Full, 6);
-  double none = fibreError(du, dv, synth::Orient::None, 6);
-  std::printf("thin 3-D oblique tube: full %.1f deg, none %.1f deg\n", full, none);
-  // (issue 4 asks for <= 10 degrees; a 3-voxel-thick tube is not there yet)
-  EXPECT_LT(full, 30.0);
-  EXPECT_LT(full, 0.5 * none);
-  EXPECT_GT(none, 30.0);
+  std::vector<double> full, none;
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    full.push_back(fibreError(du, dv, synth::Orient::Full, 6, seed));
+    none.push_back(fibreError(du, dv, synth::Orient::None, 6, seed));
+    std::printf("thin 3-D oblique tube, seed %d: full %.1f deg, none %.1f deg\n", static_cast<int>(seed), full.back(),
+                none.back());
+  }
+  std::sort(full.begin(), full.end());
+  std::sort(none.begin(), none.end());
+  EXPECT_LT(full[1], 15.0);
+  EXPECT_LT(full[1], 0.5 * none[1]);
+  EXPECT_GT(none[1], 30.0);
 }
 
 // What `full` adds to `du` (paper fig. 6a): the roll about du. With an oriented
