@@ -288,6 +288,50 @@ TEST_F(Cli, CoordsOnAPhantomModelWritesEveryOutput) {
   EXPECT_EQ(anatex::readImageInfo(out / "du.nii.gz").components, 3);
 }
 
+// `make demo`'s job (README, "The demo"): every output the README lists, textures that
+// are coloured exactly inside their structure, and the figures of the report: the scm
+// fibres follow du, each mandible region is drawn from its own exemplar.
+TEST_F(Cli, DemoWritesEveryOutputTheReadmeLists) {
+  const Result r = anatex({"demo", "--out", "demo", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  const fs::path d = dir_ / "demo";
+  std::set<std::string> expect = {"ct.nii.gz", "cutaway.png", "report.json"};
+  for (const char* s : {"mandible", "scm_left", "scm_right", "thyroid"}) {
+    expect.insert(s);
+    for (const char* f : {"model.mrep.json", "label.nii.gz", "x2u.nii.gz", "du.nii.gz", "dv.nii.gz", "dtau.nii.gz",
+                          "regions.nii.gz", "transition.nii.gz", "texture.nii.gz", "streamlines.vtk", "boundary.obj",
+                          "coords-preview.png", "exemplar.png", "cut-along.png", "cut-through.png"})
+      expect.insert(std::string(s) + "/" + f);
+    const auto label = anatex::readImage<std::uint8_t>(d / s / "label.nii.gz");
+    const auto tex = anatex::readImage<anatex::RGB8>(d / s / "texture.nii.gz");
+    ASSERT_EQ(tex.data.size(), label.data.size()) << s;
+    std::size_t inside = 0, coloured = 0, outsideColoured = 0;
+    for (std::size_t v = 0; v < label.data.size(); ++v) {
+      const bool any = tex.data[v][0] || tex.data[v][1] || tex.data[v][2];
+      if (label.data[v]) ++inside, coloured += any;
+      else outsideColoured += any;
+    }
+    EXPECT_GT(inside, 1000u) << s;
+    EXPECT_EQ(coloured, inside) << s;
+    EXPECT_EQ(outsideColoured, 0u) << s;
+  }
+  EXPECT_EQ(listing(d), expect);
+  const anatex::Image2D cutaway = anatex::readImage2D(d / "cutaway.png");
+  EXPECT_EQ(cutaway.width, 512);
+  EXPECT_EQ(cutaway.height, 512);
+  const json rep = readReport(d / "report.json");
+  expectWellFormedReport(rep, "demo", 1);
+  const json& fig = rep["figures"];
+  // the scm at 1 mm is 5-8 voxels thick: its figure varies with the seed (README, Status)
+  for (const char* s : {"scm_left", "scm_right"})
+    EXPECT_LT(fig[s]["fibre_orientation_error_median_deg"].get<double>(), 30.0) << s;
+  const auto fidelity = fig["mandible"]["region_fidelity_outside_bands"].get<std::vector<double>>();
+  ASSERT_EQ(fidelity.size(), 3u);
+  EXPECT_GT(fidelity[0], 0.95);  // marrow
+  EXPECT_GT(fidelity[1], 0.75);  // inner bone, 1-2 voxels thick at 1 mm
+  EXPECT_GT(fidelity[2], 0.9);   // cortex
+}
+
 // ------------------------------------------------------------------ coords: bad input
 
 TEST_F(Cli, MissingMRepFileFailsCleanly) {
