@@ -32,7 +32,7 @@ struct SynthCli {
   CommonOptions common;
   std::string exemplar, exemplarX, exemplarY, exemplarZ, feature;
   std::string axes = "xyz";
-  std::string search = "kcoherence", solver = "best", finalBlendWhere = "repeats";
+  std::string search = "kcoherence", solver = "best", finalBlendWhere = "repeats", latticeJitter = "none";
   std::vector<int> iterations;
   bool noHistogramTransfer = false;
   bool noBalanceAxes = false;
@@ -194,6 +194,7 @@ void runGuided(SynthCli& a) {
                          {"solver", a.solver},
                          {"search", a.search},
                          {"balance_axes", go.synth.balanceAxes},
+                         {"lattice_jitter", a.latticeJitter},
                          {"across_weight", go.acrossWeight},
                          {"grid", field.x2u.grid.toString()}};
   if (ma) {
@@ -267,6 +268,10 @@ void run(SynthCli& a) {
   if (a.finalBlendWhere == "all") a.o.finalBlendWhere = synth::BlendWhere::All;
   else if (a.finalBlendWhere == "repeats") a.o.finalBlendWhere = synth::BlendWhere::Repeats;
   else fail("--final-blend-where must be repeats or all (got '{}')", a.finalBlendWhere);
+  if (a.latticeJitter == "none") a.o.latticeJitter = synth::LatticeJitter::None;
+  else if (a.latticeJitter == "iteration") a.o.latticeJitter = synth::LatticeJitter::Iteration;
+  else if (a.latticeJitter == "slice") a.o.latticeJitter = synth::LatticeJitter::Slice;
+  else fail("--lattice-jitter must be none, iteration or slice (got '{}')", a.latticeJitter);
   if (!a.coords.empty()) {
     // cube-only flags would be ignored by the guided mode: refuse them
     if (!a.exemplarX.empty() || !a.exemplarY.empty() || !a.exemplarZ.empty())
@@ -366,6 +371,7 @@ void run(SynthCli& a) {
   P["final_blend_cap"] = o.finalBlendCap;
   P["upsample_penalty"] = o.upsamplePenalty;
   P["upsample_average"] = o.upsampleAverage;
+  P["lattice_jitter"] = a.latticeJitter;
   P["colour_histogram"] = o.colourHistogramWeight;
   P["index_histogram"] = o.indexHistogramWeight;
   P["histogram_transfer"] = o.histogramTransfer;
@@ -474,6 +480,10 @@ void registerSynth(CLI::App& app) {
       ->capture_default_str();
   sub->add_flag("--upsample-average", a->o.upsampleAverage,
                 "Start finer levels from the mean of the upsampled matches' proposals, not trilinear values");
+  sub->add_option("--lattice-jitter", a->latticeJitter,
+                  "Shift the centre lattice after the first step of every level: none, iteration (one offset "
+                  "per axis) or slice (one per slice)")
+      ->capture_default_str();
   sub->add_option("--mode-steps", a->o.modeSteps, "Mean-shift steps of the discrete solver")->capture_default_str();
   sub->add_option("--mode-bandwidth", a->o.modeBandwidth, "Mean-shift bandwidth (x spread)")->capture_default_str();
   sub->add_option("--colour-histogram", a->o.colourHistogramWeight, "Colour histogram re-weighting lambda")

@@ -59,6 +59,7 @@ void SynthOptions::validate() const {
   if (finalBlend < 0 || finalBlend > 100) fail("--final-blend must be in 0..100 (got {})", finalBlend);
   if (!(finalBlendCap >= 0)) fail("--final-blend-cap must be >= 0 (got {})", finalBlendCap);
   if (!(upsamplePenalty >= 0)) fail("--upsample-penalty must be >= 0 (got {})", upsamplePenalty);
+  if (latticeJitter != LatticeJitter::None && step < 2) fail("--lattice-jitter needs --step of at least 2 (got {})", step);
   if (!(modeBandwidth > 0)) fail("--mode-bandwidth must be > 0 (got {})", modeBandwidth);
   if (step < 1 || step > taps) fail("--step must be in 1..--taps (got {})", step);
   for (int size : d) {
@@ -182,6 +183,15 @@ class Engine {
   enum class Pass { Solver, AxisBlend, Average };
   Pass pass_ = Pass::Solver;
   double slicePenalty_ = 0;  // SynthOptions::upsamplePenalty while it applies, else 0
+  // SynthOptions::latticeJitter: the centre lattice of the current matches (lat_) and of
+  // the matches before the last search (prevLat_). off[a][k] is the offset of slice k of
+  // axis a along its two in-plane dimensions (kPlane[a]): centres at off + step j there.
+  // Empty: no offsets (the default lattice).
+  struct Lattice {
+    std::array<std::vector<std::array<int, 2>>, 3> off;
+  };
+  Lattice lat_, prevLat_;
+  static int latOff(const Lattice& L, int a, int k, int j) { return L.off[a].empty() ? 0 : L.off[a][k][j]; }
 
   const ExemplarLevel& ex(int axis) const { return distinct_[exOf_[axis]].level[level_]; }
 
@@ -365,28 +375,37 @@ class Engine {
   // Centre slots per in-plane dimension (centres every step() voxels).
   int slotsAlong(int dim) const { return (S_.d[dim] + st() - 1) / st(); }
   int slotsPerAxis(int a) const { return S_.d[a] * slotsAlong(kPlane[a][0]) * slotsAlong(kPlane[a][1]); }
-  // Centre slot of voxel c on axis a (in-plane coordinates must be multiples of step()).
-  int slot(int a, const Index3& c) const {
-    return (c[a] * slotsAlong(kPlane[a][1]) + c[kPlane[a][1]] / st()) * slotsAlong(kPlane[a][0]) + c[kPlane[a][0]] / st();
+  // Centre slot of voxel c on axis a (in-plane coordinates must be the lattice offset of
+  // its slice + multiples of step(); slotIn takes another lattice).
+  int slotIn(int a, const Index3& c, const Lattice& L) const {
+    const int p = kPlane[a][0], q = kPlane[a][1];
+    return (c[a] * slotsAlong(q) + (c[q] - latOff(L, a, c[a], 1)) / st()) * slotsAlong(p) +
+           (c[p] - latOff(L, a, c[a], 0)) / st();
   }
+  int slot(int a, const Index3& c) const { return slotIn(a, c, lat_); }
   Index3 unslot(int a, int s) const {
     const int hp = slotsAlong(kPlane[a][0]), hq = slotsAlong(kPlane[a][1]);
     Index3 c{};
-    c[kPlane[a][0]] = st() * (s % hp);
+    const int ip = s % hp;
     s /= hp;
-    c[kPlane[a][1]] = st() * (s % hq);
+    const int iq = s % hq;
     c[a] = s / hq;
+    c[kPlane[a][0]] = latOff(lat_, a, c[a], 0) + st() * ip;
+    c[kPlane[a][1]] = latOff(lat_, a, c[a], 1) + st() * iq;
     return c;
   }
-  bool inPlaneRange(int v, int dim) const {  // a centre's in-plane coordinate along dim is allowed
+  // A centre's in-plane coordinate v along dim is allowed (off: its slice's lattice offset).
+  bool inPlaneRange(int v, int dim, int off) const {
     const int n = S_.d[dim];
-    if (v < 0 || v >= n || (v % st())) return false;
+    if (v < off || v >= n || ((v - off) % st())) return false;
     if (o_.periodic) return true;
     return v >= half() && v <= n - o_.taps + half();
   }
   bool isCentre(int a, const Index3& c) const {
     if (!o_.axes[a]) return false;
-    if (!inPlaneRange(c[kPlane[a][0]], kPlane[a][0]) || !inPlaneRange(c[kPlane[a][1]], kPlane[a][1])) return false;
+    if (!inPlaneRange(c[kPlane[a][0]], kPlane[a][0], latOff(lat_, a, c[a], 0)) ||
+        !inPlaneRange(c[kPlane[a][1]], kPlane[a][1], latOff(lat_, a, c[a], 1)))
+      return false;
     if (!S_.active.empty() && !S_.active[lin(c[0], c[1], c[2])]) return false;
     return true;
   }
@@ -549,8 +568,33 @@ class Engine {
   }
 
   // ---------------------------------------------------------------- search
+  // --lattice-jitter: the lattice of the search keyed `iteration` (run()'s search keys: 0
+  // is the level's first search, on the random matches of level 0 or the upsampling
+  // projection of a finer level, whose upsampled matches sit on the unshifted lattice;
+  // iterations + (level > 0) is the level's final search, whose matches are upsampled:
+  // both keep the unshifted lattice, every search between them is shifted).
+  Lattice latticeFor(int iteration) const {
+    Lattice L;
+    const int finalKey = o_.iterations[level_] + (level_ > 0 ? 1 : 0);
+    if (o_.latticeJitter == LatticeJitter::None || framed() || iteration <= 0 || iteration >= finalKey) return L;
+    Index3 dimOff{0, 0, 0};
+    for (int d = 0; d < 3; ++d)
+      dimOff[d] = static_cast<int>(uniformInt(st(), o_.seed, 0x1a771ceULL, level_, iteration, d));
+    for (int a = 0; a < 3; ++a) {
+      L.off[a].resize(S_.d[a]);
+      for (int k = 0; k < S_.d[a]; ++k)
+        for (int j = 0; j < 2; ++j)
+          L.off[a][k][j] = o_.latticeJitter == LatticeJitter::Iteration
+                               ? dimOff[kPlane[a][j]]
+                               : static_cast<int>(uniformInt(st(), o_.seed, 0x1a771cfULL, level_, iteration, a, k, j));
+    }
+    return L;
+  }
+
   void search(int iteration, bool useAnn) {
     const int N = o_.taps, C = S_.C, D = N * N * C;
+    prevLat_ = std::move(lat_);
+    lat_ = latticeFor(iteration);
     for (int a = 0; a < 3; ++a) {
       if (!o_.axes[a]) continue;
       const int slots = slotsPerAxis(a);
@@ -601,20 +645,26 @@ class Engine {
         } else {
           cand.clear();
           const int p = kPlane[a][0], qa = kPlane[a][1];
+          // (With --lattice-jitter the previous matches of this slice sit on its previous
+          // lattice, shifted by -(dlP, dlQ): the neighbours are taken there and their
+          // anchors shifted by the offset.)
+          const int dlP = latOff(lat_, a, c[a], 0) - latOff(prevLat_, a, c[a], 0);
+          const int dlQ = latOff(lat_, a, c[a], 1) - latOff(prevLat_, a, c[a], 1);
           for (int dq = -1; dq <= 1; ++dq)
             for (int dp = -1; dp <= 1; ++dp) {
               Index3 cn = c;
+              const int op = st() * dp - dlP, oq = st() * dq - dlQ;
               if (o_.periodic) {
-                cn[p] = wrapOrClamp(c[p] + st() * dp, p);
-                cn[qa] = wrapOrClamp(c[qa] + st() * dq, qa);
+                cn[p] = wrapOrClamp(c[p] + op, p);
+                cn[qa] = wrapOrClamp(c[qa] + oq, qa);
               } else {
-                cn[p] = c[p] + st() * dp;
-                cn[qa] = c[qa] + st() * dq;
+                cn[p] = c[p] + op;
+                cn[qa] = c[qa] + oq;
                 if (cn[p] < 0 || cn[p] >= S_.d[p] || cn[qa] < 0 || cn[qa] >= S_.d[qa]) continue;
               }
-              int m = prev[slot(a, cn)];
+              int m = prev[slotIn(a, cn, prevLat_)];
               if (m < 0) continue;
-              int id = E.anchorAt(E.anchorX(m) - st() * dp, E.anchorY(m) - st() * dq);
+              int id = E.anchorAt(E.anchorX(m) - op, E.anchorY(m) - oq);
               if (id < 0 || std::find(cand.begin(), cand.end(), id) != cand.end()) continue;
               cand.push_back(id);
             }
@@ -626,7 +676,18 @@ class Engine {
             cn[a] = c[a] + dn;
             if (o_.periodic) cn[a] = wrapOrClamp(cn[a], a);
             else if (cn[a] < 0 || cn[a] >= S_.d[a]) continue;
-            int m = prev[slot(a, cn)];
+            // (the adjacent slice's previous lattice: its centre nearest c, anchor shifted)
+            const int sP = latOff(lat_, a, c[a], 0) - latOff(prevLat_, a, cn[a], 0);
+            const int sQ = latOff(lat_, a, c[a], 1) - latOff(prevLat_, a, cn[a], 1);
+            const bool shifted = sP || sQ;
+            if (shifted) {
+              cn[p] = c[p] - sP;
+              cn[qa] = c[qa] - sQ;
+              if (o_.periodic) cn[p] = wrapOrClamp(cn[p], p), cn[qa] = wrapOrClamp(cn[qa], qa);
+              else if (cn[p] < 0 || cn[qa] < 0 || cn[p] >= S_.d[p] || cn[qa] >= S_.d[qa]) continue;
+            }
+            int m = prev[slotIn(a, cn, prevLat_)];
+            if (m >= 0 && shifted) m = E.anchorAt(E.anchorX(m) + sP, E.anchorY(m) + sQ);
             if (m >= 0 && std::find(cand.begin(), cand.end(), m) == cand.end()) cand.push_back(m);
           }
           const std::size_t base = cand.size();
@@ -917,13 +978,14 @@ class Engine {
             // The centres covering v in this slice: offsets t (columns) and b (rows) whose
             // centre coordinate is a valid centre, with that coordinate / step.
             int nP = 0, nQ = 0, tP[32], iP[32], bQ[32], iQ[32];
+            const int offP = latOff(lat_, a, v[a], 0), offQ = latOff(lat_, a, v[a], 1);
             for (int t = 0; t < N; ++t) {
               int cp = v[p] - (t - h);
               if (o_.periodic) cp = ((cp % n[p]) + n[p]) % n[p];
-              if (inPlaneRange(cp, p)) tP[nP] = t, iP[nP++] = cp / st();
+              if (inPlaneRange(cp, p, offP)) tP[nP] = t, iP[nP++] = (cp - offP) / st();
               int cq = v[q] - (t - h);
               if (o_.periodic) cq = ((cq % n[q]) + n[q]) % n[q];
-              if (inPlaneRange(cq, q)) bQ[nQ] = t, iQ[nQ++] = cq / st();
+              if (inPlaneRange(cq, q, offQ)) bQ[nQ] = t, iQ[nQ++] = (cq - offQ) / st();
             }
             const int hp = slotsAlong(p), hq = slotsAlong(q);
             const int* matchA = S_.match[a].data();

@@ -574,6 +574,48 @@ TEST(SynthEngine, StartFalloffAndAxisBalanceAreDeterministic) {
   EXPECT_THROW(bad.validate(), Error);
 }
 
+// The lattice jitter (seam round 3): the same bytes at one and two threads (RGB, bounded
+// and periodic), the histogram kept, the solid changed, energies as low as without it, and
+// the option check names the flag.
+TEST(SynthEngine, LatticeJitterIsDeterministic) {
+  Exemplar rgb;
+  rgb.image = blobExemplar(48, 48, 3);
+  SynthOptions o = smallOptions(32, true);
+  o.iterations = {3, 3};
+  SynthOptions bounded = o;
+  bounded.periodic = false;
+  bounded.levels = 1;
+  bounded.iterations = {4};
+  SynthOptions jitter = o, jitterBounded = bounded, slices = o, slicesBounded = bounded;
+  jitter.latticeJitter = jitterBounded.latticeJitter = LatticeJitter::Iteration;
+  slices.latticeJitter = slicesBounded.latticeJitter = LatticeJitter::Slice;
+  const std::vector<std::pair<SynthOptions, SynthOptions>> cases = {
+      {jitter, o}, {jitterBounded, bounded}, {slices, o}, {slicesBounded, bounded}};
+  for (const auto& [s, ref] : cases) {
+    auto [a, b] = atOneAndTwoThreads(rgb, s);
+    EXPECT_TRUE(a.rgb.data == b.rgb.data);
+    EXPECT_FALSE(a.rgb.data == synthesize(rgb, ref).rgb.data);
+    expectHistogramOf(a, rgb);
+  }
+  // The jittered searches still find matches as good as the fixed lattice's: each level's
+  // output energy within 10 % of the unjittered run's.
+  const SynthResult f = synthesize(rgb, o);
+  for (const SynthOptions& s : {jitter, slices}) {
+    const SynthResult j = synthesize(rgb, s);
+    ASSERT_EQ(j.levels.size(), f.levels.size());
+    for (std::size_t l = 0; l < j.levels.size(); ++l) EXPECT_LT(j.levels[l].finalEnergy, 1.1 * f.levels[l].finalEnergy);
+  }
+  SynthOptions bad;
+  bad.latticeJitter = LatticeJitter::Slice;
+  bad.step = 1;
+  try {
+    bad.validate();
+    ADD_FAILURE() << "--lattice-jitter with --step 1 accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("--lattice-jitter"), std::string::npos) << e.what();
+  }
+}
+
 // The final blend (default: the finest level's last iteration blends the orientations'
 // best proposals at voxels that would repeat their lower neighbour's exemplar pixel):
 // fewer identical neighbours than copying everywhere, the same bytes at one and two

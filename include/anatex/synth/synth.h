@@ -80,6 +80,8 @@ enum class SearchMode { KCoherence, Ann };
 enum class Solver { Average, Discrete, Best, Vote };
 // Where SynthOptions::finalBlend applies.
 enum class BlendWhere { All, Repeats };
+// SynthOptions::latticeJitter.
+enum class LatticeJitter { None, Iteration, Slice };
 
 // One exemplar for one slice orientation.
 struct Exemplar {
@@ -218,6 +220,20 @@ struct SynthOptions {
   // that the coherently upsampled matches propose (all orientations, as Kopf's average)
   // instead of the trilinear upsampled solid.
   bool upsampleAverage = false;
+  // --lattice-jitter none|iteration|slice (default none; docs/synthesis.md, "Seams",
+  // round 3): in the iterations of every level after its first step (the first iteration
+  // of the coarsest level, the upsampling projection of a finer one) the centres' in-plane
+  // coordinates are offset + step k instead of step k, the offset in 0 .. step - 1 drawn
+  // from (seed, level, iteration), so that the window borders of successive iterations do
+  // not sit on one fixed lattice. iteration: one offset per solid dimension (x, y, z),
+  // shared by all slices; slice: one per slice and in-plane dimension (slice k of axis a,
+  // keyed on a and k as well), so that adjacent slices' window borders do not line up
+  // either. The first step and each level's final search keep the unshifted lattice (the
+  // upsampling of matches assumes it); each search translates the previous matches to its
+  // lattice (the neighbours' anchors shifted by the offset change). Axis-aligned (gather) path only:
+  // with guidance frames the lattice stays fixed. Needs --step >= 2. Note that
+  // gradient.parity_ratio (metrics.h) assumes the unshifted lattice.
+  LatticeJitter latticeJitter = LatticeJitter::None;
   double colourHistogramWeight = 1.0;  // --colour-histogram: lambda_c (0: off)
   double indexHistogramWeight = 4.0;   // --index-histogram: lambda_i (0: off)
   int histogramBins = 16;              // colour histogram bins per channel
