@@ -1597,32 +1597,32 @@ SynthResult Engine::run() {
     randomInit();
     const bool ann = o_.search == SearchMode::Ann || level_ < o_.annLevels;
     const bool finest = level_ == L - 1;
-    // One step of the optimisation (Kopf 2007 section 3.2): a search (the energy of the
-    // solid entering the step; `key` keys its random candidates), the histogram factors,
-    // the optimisation (falloff sigma `falloff`) and the histogram transfer.
-    IterationRecord searched;
-    double tSearch = 0, tHist = 0, tOpt = 0;
+    // One step of the optimisation (Kopf 2007 section 3.2): a search (`key` keys its
+    // random candidates), the histogram factors, the optimisation (falloff sigma
+    // `falloff`) and the histogram transfer. Returns the energy record of the search, i.e.
+    // of the solid entering the step.
     auto step = [&](int key, int iteration, double falloff, double penalty, Pass pass) {
       Stopwatch isw;
       search(key, ann);
-      tSearch = isw.seconds();
-      searched = energyOfMatches(iteration, 0);
+      const double tSearch = isw.seconds();
+      IterationRecord rec = energyOfMatches(iteration, 0);
       auto factors = histogramFactors();
-      tHist = isw.seconds();
+      const double tHist = isw.seconds();
       o_.patchFalloff = falloff;  // o_ is the engine's own copy; both optimisation paths read it
       slicePenalty_ = penalty;
       pass_ = pass;
       optimise(&factors, false);
       pass_ = Pass::Solver;
       slicePenalty_ = 0;
-      tOpt = isw.seconds();
+      const double tOpt = isw.seconds();
       if (o_.histogramTransfer) histogramTransfer();
-      searched.seconds = isw.seconds();
-      searched.searchSeconds = tSearch;
-      searched.optimiseSeconds = tOpt - tHist;
-      searched.histogramSeconds = (tHist - tSearch) + (searched.seconds - tOpt);
+      rec.seconds = isw.seconds();
+      rec.searchSeconds = tSearch;
+      rec.optimiseSeconds = tOpt - tHist;
+      rec.histogramSeconds = (tHist - tSearch) + (rec.seconds - tOpt);
       ++doneIt;
       progress_.update("synthesis", double(doneIt) / totalIt);
+      return rec;
     };
     LevelRecord lr;
     if (level_ == 0) {
@@ -1645,9 +1645,10 @@ SynthResult Engine::run() {
         pass_ = Pass::Solver;
       }
       if (o_.histogramTransfer) histogramTransfer();
-      step(0, -1, userFalloff > 0 ? userFalloff : o_.startFalloff, o_.upsamplePenalty, Pass::Solver);
-      lr.interpolatedEnergy = searched.energy;
-      lr.interpolatedNormalised = searched.normalisedEnergy;
+      const IterationRecord interpolated =
+          step(0, -1, userFalloff > 0 ? userFalloff : o_.startFalloff, o_.upsamplePenalty, Pass::Solver);
+      lr.interpolatedEnergy = interpolated.energy;
+      lr.interpolatedNormalised = interpolated.normalisedEnergy;
       lr.upsampleSeconds = usw.seconds();
     }
     const int keyOffset = level_ > 0 ? 1 : 0;  // the projection took search key 0
@@ -1660,8 +1661,7 @@ SynthResult Engine::run() {
       const Pass pass = (finest && it + o_.finalBlend >= o_.iterations[level_] && o_.solver == Solver::Best && !framed())
                             ? Pass::AxisBlend
                             : Pass::Solver;
-      step(it + keyOffset, it, falloff, 0.0, pass);
-      result_.iterations.push_back(searched);
+      result_.iterations.push_back(step(it + keyOffset, it, falloff, 0.0, pass));
     }
     // A search on the level's output: its energy (record K), the matches that seed the
     // next level's k-coherence search, and for the last level the final figures.
