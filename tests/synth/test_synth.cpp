@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <random>
+#include <string>
 
 #include "anatex/core/parallel.h"
 #include "anatex/core/random.h"
@@ -38,6 +39,16 @@ Image2D blobExemplar(int w, int h, int channels, std::uint64_t seed = 7) {
       for (int c = 0; c < channels; ++c)
         img.at(x, y, c) = static_cast<std::uint8_t>(std::clamp(v[y * w + x] * (1.0f - 0.15f * c), 0.f, 255.f));
   return img;
+}
+
+// validate() must throw an anatex::Error whose message names `flag`.
+void expectRejectedNaming(const SynthOptions& o, const std::string& flag) {
+  try {
+    o.validate();
+    ADD_FAILURE() << "accepted; expected an error naming " << flag;
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(flag), std::string::npos) << e.what();
+  }
 }
 
 SynthOptions smallOptions(int size, bool periodic) {
@@ -192,23 +203,13 @@ TEST(SynthExemplar, SignedDistanceOfADisc) {
 TEST(SynthOptions, ValidateNamesTheFlag) {
   SynthOptions o;
   o.size = 30;
-  try {
-    o.validate();
-    FAIL() << "size 30 accepted";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--size"), std::string::npos) << e.what();
-  }
+  expectRejectedNaming(o, "--size");
   o = SynthOptions{};
   o.iterations = {1, 2};
   EXPECT_THROW(o.validate(), Error);
   o = SynthOptions{};
   o.r = 0;
-  try {
-    o.validate();
-    FAIL();
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--r"), std::string::npos);
-  }
+  expectRejectedNaming(o, "--r");
   o = SynthOptions{};
   o.axes = {false, false, false};
   EXPECT_THROW(o.validate(), Error);
@@ -608,12 +609,7 @@ TEST(SynthEngine, LatticeJitterIsDeterministic) {
   SynthOptions bad;
   bad.latticeJitter = LatticeJitter::Slice;
   bad.step = 1;
-  try {
-    bad.validate();
-    ADD_FAILURE() << "--lattice-jitter with --step 1 accepted";
-  } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("--lattice-jitter"), std::string::npos) << e.what();
-  }
+  expectRejectedNaming(bad, "--lattice-jitter");
 }
 
 // The final blend (default: the finest level's last iteration blends the orientations'
