@@ -1,7 +1,8 @@
 // bench_synth: seconds and peak memory of solid synthesis (synth::synthesize) per size.
 //   bench_synth [OUT.json] [sizes...]      (default bench_synth.json, sizes 64 128 256)
 // Each size runs $ANATEX_BENCH_REPEATS times (default 3); the JSON gives every run and the
-// medians (seconds, cpu_seconds; peak_mb is the largest).
+// medians (seconds, cpu_seconds; peak_mb is the largest). $ANATEX_BENCH_SCHEDULE=
+// one-level-average times synth::useOneLevelAverage instead of the default schedule.
 // Exemplar: ../shared/data/exemplars/gravel.png (downsampled to 128 x 128, the issue's
 // setting) when present, else a synthetic 128 x 128 blob texture. Every size runs in a
 // forked child so that its peak resident memory (wait4 ru_maxrss) is its own.
@@ -69,6 +70,17 @@ int main(int argc, char** argv) {
   j["machine"] = machineDescription();
   j["threads"] = threadCount();
   j["exemplar"] = exName;
+  // $ANATEX_BENCH_SCHEDULE=one-level-average: synth::useOneLevelAverage (anatex synth
+  // --schedule one-level-average) instead of the multi-level default.
+  bool oneLevelAverage = false;
+  if (const char* e = std::getenv("ANATEX_BENCH_SCHEDULE")) {
+    oneLevelAverage = std::string(e) == "one-level-average";
+    if (!oneLevelAverage && std::string(e) != "levels") {
+      std::fprintf(stderr, "ANATEX_BENCH_SCHEDULE must be levels or one-level-average (got '%s')\n", e);
+      return 1;
+    }
+  }
+  j["schedule"] = oneLevelAverage ? "one-level-average" : "levels";
   int repeats = 3;
   if (const char* e = std::getenv("ANATEX_BENCH_REPEATS")) repeats = std::max(1, std::atoi(e));
   j["repeats"] = repeats;
@@ -84,6 +96,7 @@ int main(int argc, char** argv) {
         synth::SynthOptions o;
         o.size = n;
         o.periodic = true;
+        if (oneLevelAverage) synth::useOneLevelAverage(o);
         Stopwatch sw;
         synth::SynthResult r = synth::synthesize(ex, o);
         double s = sw.seconds();

@@ -4,6 +4,7 @@
 // same synth::synthesize(). With `--material FILE.json` the guided mode takes one
 // exemplar per region of the coordinates (synth/material.h: a region atlas switched by
 // the transition field, paper section 5.3) and reports each region's fidelity.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <optional>
@@ -46,7 +47,26 @@ struct SynthCli {
   bool noColourTransfer = false;
   float transitionThreshold = 0.25f;
   std::string material;  // --material FILE.json: one exemplar per region (synth/material.h)
+  std::string schedule = "levels";  // --schedule: levels (default) or one-level-average
+  CLI::App* app = nullptr;          // to ask which flags were given (--schedule defaults)
 };
+
+// --schedule one-level-average (cube mode): synth::useOneLevelAverage, then every flag
+// that was given on the command line keeps its value.
+void applySchedule(SynthCli& a) {
+  if (a.schedule != "one-level-average") return;
+  auto given = [&](const char* flag) { return a.app && a.app->count(flag) > 0; };
+  const synth::SynthOptions parsed = a.o;
+  synth::useOneLevelAverage(a.o);
+  if (given("--solver")) a.o.solver = parsed.solver;
+  if (given("--r")) a.o.r = parsed.r;
+  if (given("--ann-levels")) a.o.annLevels = parsed.annLevels;
+  if (given("--levels")) a.o.levels = parsed.levels;
+  if (given("--iterations")) a.o.iterations = parsed.iterations;
+  else a.o.iterations.assign(static_cast<std::size_t>(a.o.levels), a.o.iterations[0]);
+  if (given("--start-falloff-iterations")) a.o.startFalloffIterations = parsed.startFalloffIterations;
+  else a.o.startFalloffIterations = {a.o.iterations[0], *std::max_element(a.o.iterations.begin(), a.o.iterations.end())};
+}
 
 Image2D loadExemplar(const std::string& path, const char* flag) {
   if (path.empty()) fail("{} is empty", flag);
@@ -256,6 +276,9 @@ void runGuided(SynthCli& a) {
 
 void run(SynthCli& a) {
   applyCommon(a.common);
+  if (a.schedule != "levels" && a.schedule != "one-level-average")
+    fail("--schedule must be levels or one-level-average (got '{}')", a.schedule);
+  if (a.schedule != "levels" && !a.coords.empty()) fail("--schedule: cube mode only (not with --coords)");
   // engine choices shared by both modes
   if (a.search == "kcoherence") a.o.search = synth::SearchMode::KCoherence;
   else if (a.search == "ann") a.o.search = synth::SearchMode::Ann;
@@ -304,6 +327,7 @@ void run(SynthCli& a) {
     for (int l = 0; l < o.levels && l < 3; ++l) o.iterations[o.levels - 1 - l] = def[2 - l];
     for (int l = 1; l < o.levels; ++l) o.iterations[l] -= 1;
   }
+  applySchedule(a);
   o.axes = {false, false, false};
   for (char c : a.axes) {
     if (c < 'x' || c > 'z') fail("--axes takes letters x, y, z (got '{}')", a.axes);
@@ -347,6 +371,7 @@ void run(SynthCli& a) {
   P["size"] = o.size;
   P["periodic"] = o.periodic;
   P["levels"] = o.levels;
+  P["schedule"] = a.schedule;
   P["iterations"] = o.iterations;
   P["taps"] = o.taps;
   P["step"] = o.step;
@@ -359,7 +384,12 @@ void run(SynthCli& a) {
   P["ann_eps"] = o.annEps;
   P["coherence_k"] = o.coherenceK;
   P["random_candidates"] = o.randomCandidates;
-  P["solver"] = a.solver;
+  {
+    const char* names[] = {"best", "vote", "discrete", "average"};
+    const synth::Solver ids[] = {synth::Solver::Best, synth::Solver::Vote, synth::Solver::Discrete, synth::Solver::Average};
+    for (int i = 0; i < 4; ++i)
+      if (o.solver == ids[i]) P["solver"] = names[i];  // as run (--schedule may set it)
+  }
   P["mode_steps"] = o.modeSteps;
   P["mode_bandwidth"] = o.modeBandwidth;
   P["patch_falloff"] = o.patchFalloff;
@@ -511,6 +541,12 @@ void registerSynth(CLI::App& app) {
                   "give another instance's report figure model_scale to make them correspond)")
       ->expected(3);
   sub->add_flag("--no-colour-transfer", a->noColourTransfer, "Guided mode: keep --exemplar-across's own colours");
+  sub->add_option("--schedule", a->schedule,
+                  "Cube mode: levels (the multi-level default) or one-level-average (Kopf's average at one level "
+                  "with the falloff throughout: sharper, bar-free slices for fine-grained exemplars such as gravel "
+                  "and grass; blocky for structures larger than --taps). Flags given explicitly override it")
+      ->capture_default_str();
+  a->app = sub;
   sub->callback([a] { run(*a); });
 }
 

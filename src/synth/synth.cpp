@@ -1719,6 +1719,15 @@ SynthResult Engine::run() {
 
 }  // namespace
 
+void useOneLevelAverage(SynthOptions& o) {
+  o.solver = Solver::Average;
+  o.levels = 1;
+  o.iterations = {6};
+  o.r = 0.3;
+  o.annLevels = 0;
+  o.startFalloffIterations = {6, 6};
+}
+
 SynthResult synthesize(const std::array<const Exemplar*, 3>& exemplars, const SynthOptions& options,
                        const Guidance& guidance, const Progress& progress) {
   Engine e(exemplars, options, guidance, progress);

@@ -803,6 +803,45 @@ TEST_F(Cli, SynthExemplarSheetIsAGuidedModeFlag) {
   EXPECT_NE(readText(dir_ / "avg" / "texture.nii.gz"), readText(dir_ / "p" / "texture.nii.gz"));
 }
 
+// `--schedule one-level-average` (cube mode) runs synth::useOneLevelAverage and records
+// it; a flag given with it keeps its value; a bad value, or the guided mode, is refused
+// naming the flag and leaves the output folder as it was.
+TEST_F(Cli, SynthScheduleSetsTheOneLevelAverage) {
+  writeGuidedExemplars(dir_);
+  Result r = anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--schedule", "one-level-average",
+                     "--exemplar-size", "0", "--out", "s", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  for (const char* f : {"solid.nii.gz", "slices.png", "report.json"}) EXPECT_TRUE(fs::exists(dir_ / "s" / f)) << f;
+  json p = readReport(dir_ / "s" / "report.json")["parameters"];
+  EXPECT_EQ(p.value("schedule", ""), "one-level-average");
+  EXPECT_EQ(p.value("solver", ""), "average");
+  EXPECT_EQ(p.value("levels", 0), 1);
+  EXPECT_EQ(p["iterations"], json::array({6}));
+  EXPECT_DOUBLE_EQ(p.value("r", 0.0), 0.3);
+  EXPECT_EQ(p.value("ann_levels", -1), 0);
+  r = anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--schedule", "one-level-average", "--r", "0.5",
+              "--levels", "2", "--exemplar-size", "0", "--out", "s2", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  p = readReport(dir_ / "s2" / "report.json")["parameters"];
+  EXPECT_DOUBLE_EQ(p.value("r", 0.0), 0.5);
+  EXPECT_EQ(p.value("levels", 0), 2);
+  EXPECT_EQ(p["iterations"], json::array({6, 6}));
+  EXPECT_EQ(p.value("solver", ""), "average");
+  r = anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--periodic", "--exemplar-size", "0", "--out", "d",
+              "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  EXPECT_EQ(readReport(dir_ / "d" / "report.json")["parameters"].value("solver", ""), "best");
+  EXPECT_NE(readText(dir_ / "d" / "solid.nii.gz"), readText(dir_ / "s" / "solid.nii.gz"));
+  const fs::path out = preparedOut();
+  expectCleanFailure(anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--schedule", "fast", "--out",
+                             out.string(), "--quiet"}),
+                     {"--schedule", "fast"}, out);
+  guidedCoords();
+  expectCleanFailure(anatex({"synth", "--coords", "c", "--exemplar", "stripes.png", "--schedule", "one-level-average",
+                             "--out", out.string(), "--quiet"}),
+                     {"--schedule", "cube mode"}, out);
+}
+
 TEST_F(Cli, MetricsOfGuidedTexturesBadInputsFailCleanly) {
   guidedCoords();
   writeGuidedExemplars(dir_);

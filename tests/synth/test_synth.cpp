@@ -665,3 +665,49 @@ TEST(SynthEngine, FinalBlendBreaksRepeatsAndIsDeterministic) {
   bad.upsamplePenalty = -1;
   EXPECT_THROW(bad.validate(), Error);
 }
+
+// --schedule one-level-average (useOneLevelAverage) on gravel, a fine-grained exemplar:
+// Kopf's average at one level gives slices without bars, so its oblique-slice spectrum,
+// axis-aligned edge excess and gradient parity are below the multi-level `best`
+// default's (docs/synthesis.md, "Round 4"; measured at 32^3 and 64^3: oblique spectrum
+// 0.25 against 0.38, parity 1.02 against 1.12), with the histogram kept and the same
+// bytes at one and two threads.
+TEST(SynthEngine, OneLevelAverageHasNoBarsOnGravel) {
+  const std::string path = ANATEX_SOURCE_DIR "/../shared/data/exemplars/gravel.png";
+  if (!std::filesystem::exists(path)) GTEST_SKIP() << "exemplar not found: " << path;
+  Exemplar ex;
+  ex.image = readImage2D(path);
+  SynthOptions def;
+  def.size = 32;
+  def.periodic = true;
+  SynthOptions avg = def;
+  useOneLevelAverage(avg);
+  EXPECT_EQ(avg.solver, Solver::Average);
+  EXPECT_EQ(avg.levels, 1);
+  EXPECT_EQ(avg.size, 32);
+  auto [a, b] = atOneAndTwoThreads(ex, avg);
+  EXPECT_TRUE(a.gray.data == b.gray.data);
+  Image2D prep = preparedExemplar(ex.image, def.exemplarSize);
+  MetricsOptions mo;
+  mo.spacings = {1};
+  mo.samplesPerOrientation = 1500;
+  mo.exemplarSamples = 600;
+  mo.periodic = true;
+  nlohmann::json fa = computeMetrics(toSamples(a.gray), {&ex.image, &ex.image, &ex.image}, mo);
+  nlohmann::json fd = computeMetrics(toSamples(synthesize(ex, def).gray), {&ex.image, &ex.image, &ex.image}, mo);
+  const double oa = fa["spectrum"]["1"]["oblique"].get<double>(), od = fd["spectrum"]["1"]["oblique"].get<double>();
+  const double pa = fa["gradient"]["parity_worst"].get<double>(), pd = fd["gradient"]["parity_worst"].get<double>();
+  const double ea = fa["axis_aligned_edges"]["1"]["ratio"].get<double>(),
+               ed = fd["axis_aligned_edges"]["1"]["ratio"].get<double>();
+  std::printf("oblique spectrum s1 %.3f (default %.3f), parity %.3f (%.3f), axis-aligned edges s1 %.3f (%.3f)\n", oa,
+              od, pa, pd, ea, ed);
+  EXPECT_LT(oa, 0.8 * od);
+  EXPECT_LT(pa, 1.06);
+  EXPECT_LT(pa, pd - 0.04);
+  EXPECT_LT(ea, ed);
+  EXPECT_LT(ea, 1.0);
+  auto s = channelStats(a, 0, true);
+  auto e = imageStats(prep, 0);
+  EXPECT_NEAR(s[0], e[0], 0.01 * e[0]);
+  EXPECT_NEAR(s[1], e[1], 0.02 * e[1]);
+}

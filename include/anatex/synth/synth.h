@@ -246,6 +246,20 @@ struct SynthOptions {
   void validate() const;
 };
 
+// The one-level average schedule (`anatex synth --schedule one-level-average`): Kopf
+// 2007's IRLS weighted mean (eq. 3) as the solver, at a single level that starts from
+// random exemplar pixels and random matches (k-coherence search from the start,
+// annLevels = 0), with the start falloff (Kwatra 2005 Gaussian weighting, sigma
+// startFalloff taps) in every iteration and a sharper robust exponent r = 0.3;
+// 6 iterations. Sets solver, levels, iterations, r, annLevels and
+// startFalloffIterations of `o` and keeps the rest. The three orientations' proposals are
+// averaged at every voxel instead of one of them winning it, so the slices have no bars
+// (docs/synthesis.md, "Round 4"): on fine-grained exemplars (gravel, grass at 64^3-128^3)
+// it beats the multi-level `best` default on the spectrum, oblique spectrum, axis-aligned
+// edge and parity figures. Exemplars with structures larger than the window (ihc, brick)
+// need the coarse levels, and come out blocky with it.
+void useOneLevelAverage(SynthOptions& o);
+
 // Energy record of one search: mean over centres and axes of the RMS per-tap distance
 // sqrt(||s - e||^2 / (N^2 C)) (8-bit units, all channels incl. the feature) between each
 // slice neighbourhood of the current solid and its match. Each level of K iterations has
