@@ -47,15 +47,37 @@ struct SynthCli {
   bool noColourTransfer = false;
   float transitionThreshold = 0.25f;
   std::string material;  // --material FILE.json: one exemplar per region (synth/material.h)
-  std::string schedule = "levels";  // --schedule: levels (default) or one-level-average
+  std::string schedule = "auto";  // --schedule: auto (default), levels or one-level-average
+  std::string scheduleRun;        // the schedule run (auto resolved)
+  double exemplarCorrelation = -1;  // auto: the largest exemplar correlation at taps / 2
   CLI::App* app = nullptr;          // to ask which flags were given (--schedule defaults)
+  bool given(const char* flag) const { return app && app->count(flag) > 0; }
 };
 
-// --schedule one-level-average (cube mode): synth::useOneLevelAverage, then every flag
-// that was given on the command line keeps its value.
-void applySchedule(SynthCli& a) {
-  if (a.schedule != "one-level-average") return;
-  auto given = [&](const char* flag) { return a.app && a.app->count(flag) > 0; };
+// The flags that steer the schedule; with any of them given, --schedule auto keeps the
+// multi-level schedule (the user is setting the engine up by hand).
+constexpr const char* kScheduleFlags[] = {"--solver", "--levels", "--iterations", "--r", "--ann-levels",
+                                          "--start-falloff-iterations", "--feature"};
+
+// --schedule (cube mode). auto: one-level-average when every exemplar's luminance
+// correlation at taps / 2 is below synth::kOneLevelCorrelation (its structures fit in a
+// window) and none of kScheduleFlags is given, else levels. one-level-average:
+// synth::useOneLevelAverage, then every flag given on the command line keeps its value.
+void applySchedule(SynthCli& a, const std::array<const synth::Exemplar*, 3>& use) {
+  a.scheduleRun = a.schedule;
+  if (a.schedule == "auto") {
+    bool byHand = false;
+    for (const char* f : kScheduleFlags) byHand = byHand || a.given(f);
+    for (const synth::Exemplar* e : use)
+      if (e) {
+        const Image2D prepared = synth::preparedExemplar(e->image, a.o.exemplarSize);
+        a.exemplarCorrelation =
+            std::max(a.exemplarCorrelation, synth::exemplarCorrelation(prepared, std::max(1, a.o.taps / 2)));
+      }
+    a.scheduleRun = !byHand && a.exemplarCorrelation < synth::kOneLevelCorrelation ? "one-level-average" : "levels";
+  }
+  if (a.scheduleRun != "one-level-average") return;
+  auto given = [&](const char* flag) { return a.given(flag); };
   const synth::SynthOptions parsed = a.o;
   synth::useOneLevelAverage(a.o);
   if (given("--solver")) a.o.solver = parsed.solver;
@@ -276,9 +298,10 @@ void runGuided(SynthCli& a) {
 
 void run(SynthCli& a) {
   applyCommon(a.common);
-  if (a.schedule != "levels" && a.schedule != "one-level-average")
-    fail("--schedule must be levels or one-level-average (got '{}')", a.schedule);
-  if (a.schedule != "levels" && !a.coords.empty()) fail("--schedule: cube mode only (not with --coords)");
+  if (a.schedule != "auto" && a.schedule != "levels" && a.schedule != "one-level-average")
+    fail("--schedule must be auto, levels or one-level-average (got '{}')", a.schedule);
+  if (a.given("--schedule") && a.schedule != "levels" && !a.coords.empty())
+    fail("--schedule {}: cube mode only (not with --coords)", a.schedule);
   // engine choices shared by both modes
   if (a.search == "kcoherence") a.o.search = synth::SearchMode::KCoherence;
   else if (a.search == "ann") a.o.search = synth::SearchMode::Ann;
@@ -327,13 +350,11 @@ void run(SynthCli& a) {
     for (int l = 0; l < o.levels && l < 3; ++l) o.iterations[o.levels - 1 - l] = def[2 - l];
     for (int l = 1; l < o.levels; ++l) o.iterations[l] -= 1;
   }
-  applySchedule(a);
   o.axes = {false, false, false};
   for (char c : a.axes) {
     if (c < 'x' || c > 'z') fail("--axes takes letters x, y, z (got '{}')", a.axes);
     o.axes[c - 'x'] = true;
   }
-  o.validate();
 
   synth::Exemplar base, ex3[3];
   bool haveBase = !a.exemplar.empty();
@@ -358,6 +379,8 @@ void run(SynthCli& a) {
     for (int i = 0; i < 3; ++i)
       if (use[i] && use[i] != &base) fail("--feature with per-direction exemplars is not supported by the CLI");
   }
+  applySchedule(a, use);  // auto looks at the exemplars
+  o.validate();
 
   OutputDir out(a.common.out);
   Report report("synth");
@@ -371,7 +394,9 @@ void run(SynthCli& a) {
   P["size"] = o.size;
   P["periodic"] = o.periodic;
   P["levels"] = o.levels;
-  P["schedule"] = a.schedule;
+  P["schedule"] = a.scheduleRun;  // as run; schedule_requested: the flag
+  P["schedule_requested"] = a.schedule;
+  if (a.schedule == "auto") P["exemplar_correlation"] = a.exemplarCorrelation;
   P["iterations"] = o.iterations;
   P["taps"] = o.taps;
   P["step"] = o.step;
@@ -542,9 +567,12 @@ void registerSynth(CLI::App& app) {
       ->expected(3);
   sub->add_flag("--no-colour-transfer", a->noColourTransfer, "Guided mode: keep --exemplar-across's own colours");
   sub->add_option("--schedule", a->schedule,
-                  "Cube mode: levels (the multi-level default) or one-level-average (Kopf's average at one level "
-                  "with the falloff throughout: sharper, bar-free slices for fine-grained exemplars such as gravel "
-                  "and grass; blocky for structures larger than --taps). Flags given explicitly override it")
+                  "Cube mode: levels (multi-level, copies the best proposal), one-level-average (Kopf's average "
+                  "at one level with the falloff throughout: sharper, bar-free slices for fine-grained exemplars "
+                  "such as gravel and grass; blocky for structures larger than --taps) or auto: one-level-average "
+                  "when every exemplar's luminance correlation at taps/2 is below 0.2 and no engine flag (--solver, "
+                  "--levels, --iterations, --r, --ann-levels, --start-falloff-iterations, --feature) is given, "
+                  "else levels")
       ->capture_default_str();
   a->app = sub;
   sub->callback([a] { run(*a); });

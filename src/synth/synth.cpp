@@ -1728,6 +1728,37 @@ void useOneLevelAverage(SynthOptions& o) {
   o.startFalloffIterations = {6, 6};
 }
 
+double exemplarCorrelation(const Image2D& img, int lag) {
+  if (lag < 1) fail("exemplarCorrelation: lag must be >= 1 (got {})", lag);
+  const int W = img.width, H = img.height, cc = img.channels >= 3 ? 3 : 1;
+  if (W <= lag && H <= lag) fail("the exemplar ({}x{}) is not larger than the lag {}", W, H, lag);
+  std::vector<double> l(static_cast<std::size_t>(W) * H);
+  double mean = 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      double s = 0;
+      for (int c = 0; c < cc; ++c) s += img.at(x, y, c);
+      l[static_cast<std::size_t>(y) * W + x] = s / cc;
+      mean += s / cc;
+    }
+  mean /= double(W) * H;
+  double var = 0;
+  for (double& v : l) v -= mean, var += v * v;
+  var /= double(W) * H;
+  if (var <= 1e-12) return 1.0;
+  double best = -1;
+  for (int dir = 0; dir < 2; ++dir) {
+    const int dx = dir == 0 ? lag : 0, dy = dir == 1 ? lag : 0;
+    if (W <= dx || H <= dy) continue;
+    double sum = 0;
+    for (int y = 0; y + dy < H; ++y)
+      for (int x = 0; x + dx < W; ++x)
+        sum += l[static_cast<std::size_t>(y) * W + x] * l[static_cast<std::size_t>(y + dy) * W + x + dx];
+    best = std::max(best, sum / (double(W - dx) * (H - dy) * var));
+  }
+  return best;
+}
+
 SynthResult synthesize(const std::array<const Exemplar*, 3>& exemplars, const SynthOptions& options,
                        const Guidance& guidance, const Progress& progress) {
   Engine e(exemplars, options, guidance, progress);

@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "anatex/core/grid.h"
+#include "anatex/core/random.h"
 #include "anatex/io/image_io.h"
 #include "anatex/io/report.h"
 #include "anatex/io/png_io.h"
@@ -804,8 +805,9 @@ TEST_F(Cli, SynthExemplarSheetIsAGuidedModeFlag) {
 }
 
 // `--schedule one-level-average` (cube mode) runs synth::useOneLevelAverage and records
-// it; a flag given with it keeps its value; a bad value, or the guided mode, is refused
-// naming the flag and leaves the output folder as it was.
+// it; a flag given with it keeps its value; `auto` picks it by the exemplar's correlation;
+// a bad value, or the guided mode, is refused naming the flag and leaves the output
+// folder as it was.
 TEST_F(Cli, SynthScheduleSetsTheOneLevelAverage) {
   writeGuidedExemplars(dir_);
   Result r = anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--schedule", "one-level-average",
@@ -827,11 +829,37 @@ TEST_F(Cli, SynthScheduleSetsTheOneLevelAverage) {
   EXPECT_EQ(p.value("levels", 0), 2);
   EXPECT_EQ(p["iterations"], json::array({6, 6}));
   EXPECT_EQ(p.value("solver", ""), "average");
-  r = anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--periodic", "--exemplar-size", "0", "--out", "d",
-              "--quiet"});
+  r = anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--periodic", "--schedule", "levels",
+              "--exemplar-size", "0", "--out", "d", "--quiet"});
   ASSERT_EQ(r.rc, 0) << r.describe();
   EXPECT_EQ(readReport(dir_ / "d" / "report.json")["parameters"].value("solver", ""), "best");
   EXPECT_NE(readText(dir_ / "d" / "solid.nii.gz"), readText(dir_ / "s" / "solid.nii.gz"));
+  // auto (the default): white noise has no structure beyond a pixel, so it takes the
+  // one-level average; stripes 4 px apart correlate at taps / 2 = 4 px, so they keep the
+  // levels, and so does noise when an engine flag is given.
+  anatex::Image2D noise(48, 48, 1);
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 48; ++x) noise.at(x, y, 0) = static_cast<std::uint8_t>(40 + 170 * anatex::uniform01(9, x, y));
+  anatex::writePng(dir_ / "noise.png", noise);
+  auto autoRun = [&](const std::string& png, std::vector<std::string> extra, const std::string& outName) {
+    std::vector<std::string> args = {"synth", "--exemplar", png, "--size", "16", "--periodic", "--exemplar-size", "0",
+                                     "--out", outName, "--quiet"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    Result rr = anatex(args);
+    EXPECT_EQ(rr.rc, 0) << rr.describe();
+    return readReport(dir_ / outName / "report.json")["parameters"];
+  };
+  p = autoRun("noise.png", {}, "an");
+  EXPECT_EQ(p.value("schedule_requested", ""), "auto");
+  EXPECT_EQ(p.value("schedule", ""), "one-level-average");
+  EXPECT_EQ(p.value("solver", ""), "average");
+  EXPECT_LT(std::abs(p.value("exemplar_correlation", 1.0)), 0.2);
+  p = autoRun("stripes.png", {}, "as");
+  EXPECT_EQ(p.value("schedule", ""), "levels");
+  EXPECT_GT(p.value("exemplar_correlation", 0.0), 0.2);
+  p = autoRun("noise.png", {"--levels", "2"}, "al");
+  EXPECT_EQ(p.value("schedule", ""), "levels");
+  EXPECT_EQ(p.value("solver", ""), "best");
   const fs::path out = preparedOut();
   expectCleanFailure(anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--schedule", "fast", "--out",
                              out.string(), "--quiet"}),

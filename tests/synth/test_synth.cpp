@@ -711,3 +711,22 @@ TEST(SynthEngine, OneLevelAverageHasNoBarsOnGravel) {
   EXPECT_NEAR(s[0], e[0], 0.01 * e[0]);
   EXPECT_NEAR(s[1], e[1], 0.02 * e[1]);
 }
+
+// exemplarCorrelation on analytic images: l = sin(2 pi x / 16) + sin(2 pi y / 16) has the
+// normalised autocorrelation (cos(2 pi lag / 16) + 1) / 2 along either axis: 0.5 at lag 4,
+// 0 at lag 8; a constant image gives 1, white noise about 0.
+TEST(SynthEngine, ExemplarCorrelationOfKnownImages) {
+  Image2D waves(64, 64, 3), flat(32, 32, 1, 128), noise(64, 64, 1);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) {
+      const double l = 128 + 60 * std::sin(2 * M_PI * x / 16) + 60 * std::sin(2 * M_PI * y / 16);
+      for (int c = 0; c < 3; ++c) waves.at(x, y, c) = static_cast<std::uint8_t>(std::lround(l));
+      noise.at(x, y, 0) = static_cast<std::uint8_t>(255 * uniform01(3, x, y));
+    }
+  EXPECT_NEAR(exemplarCorrelation(waves, 4), 0.5, 0.03);
+  EXPECT_NEAR(exemplarCorrelation(waves, 8), 0.0, 0.03);
+  EXPECT_NEAR(exemplarCorrelation(waves, 16), 1.0, 0.03);
+  EXPECT_DOUBLE_EQ(exemplarCorrelation(flat, 4), 1.0);
+  EXPECT_LT(std::abs(exemplarCorrelation(noise, 4)), 0.05);
+  EXPECT_THROW(exemplarCorrelation(flat, 0), anatex::Error);
+}

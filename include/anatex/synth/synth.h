@@ -260,6 +260,20 @@ struct SynthOptions {
 // need the coarse levels, and come out blocky with it.
 void useOneLevelAverage(SynthOptions& o);
 
+// The normalised autocorrelation of an exemplar's luminance (the mean of its colour
+// channels) at a shift of `lag` pixels, the larger of the shifts along columns (x) and
+// rows (y): sum (l(p) - m)(l(p + lag) - m) / (count * variance) over the pixel pairs
+// inside the image. 1 for a constant image (no variance), near 0 when the texture's
+// structures are smaller than lag. `prepared`: the exemplar as synthesis uses it
+// (preparedExemplar). Measured at 128 px and lag 4 (taps / 2): gravel 0.00, grass 0.03,
+// brick 0.56, ihc 0.80.
+double exemplarCorrelation(const Image2D& prepared, int lag);
+
+// `--schedule auto` (the CLI's default in cube mode) picks useOneLevelAverage when every
+// exemplar's correlation at taps / 2 is below this, i.e. its structures fit well inside
+// one window, and the multi-level default otherwise (docs/synthesis.md, "Round 4").
+constexpr double kOneLevelCorrelation = 0.2;
+
 // Energy record of one search: mean over centres and axes of the RMS per-tap distance
 // sqrt(||s - e||^2 / (N^2 C)) (8-bit units, all channels incl. the feature) between each
 // slice neighbourhood of the current solid and its match. Each level of K iterations has
