@@ -687,6 +687,10 @@ TEST(SynthEngine, OneLevelAverageHasNoBarsOnGravel) {
   EXPECT_EQ(avg.size, 32);
   auto [a, b] = atOneAndTwoThreads(ex, avg);
   EXPECT_TRUE(a.gray.data == b.gray.data);
+  // its energy falls at every iteration (7 records: the random start, 6 outputs)
+  ASSERT_EQ(a.iterations.size(), 7u);
+  for (std::size_t i = 1; i < a.iterations.size(); ++i)
+    EXPECT_LT(a.iterations[i].energy, a.iterations[i - 1].energy) << "record " << i;
   Image2D prep = preparedExemplar(ex.image, def.exemplarSize);
   MetricsOptions mo;
   mo.spacings = {1};
