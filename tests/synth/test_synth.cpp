@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <random>
 #include <string>
 
@@ -474,11 +475,22 @@ TEST(SynthGuidance, TransitionValuesRestrictCandidates) {
   EXPECT_LT(dark, r.gray.size() / 50) << "voxels drawn from the forbidden half";
 }
 
-TEST(SynthEngine, RealExemplarGravelHistogram) {
-  const std::string path = ANATEX_SOURCE_DIR "/../shared/data/exemplars/gravel.png";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << "exemplar not found: " << path;
+// A shared exemplar (../shared/data/exemplars/NAME.png), or nothing when ../shared is
+// absent (the caller skips).
+namespace {
+std::optional<Exemplar> sharedExemplar(const std::string& name) {
+  const std::string path = ANATEX_SOURCE_DIR "/../shared/data/exemplars/" + name + ".png";
+  if (!std::filesystem::exists(path)) return std::nullopt;
   Exemplar ex;
   ex.image = readImage2D(path);
+  return ex;
+}
+}  // namespace
+
+TEST(SynthEngine, RealExemplarGravelHistogram) {
+  const std::optional<Exemplar> gravel = sharedExemplar("gravel");
+  if (!gravel) GTEST_SKIP() << "exemplar not found: ../shared/data/exemplars/gravel.png";
+  const Exemplar& ex = *gravel;
   SynthOptions o;
   o.size = 32;
   o.levels = 2;
@@ -673,10 +685,9 @@ TEST(SynthEngine, FinalBlendBreaksRepeatsAndIsDeterministic) {
 // 0.25 against 0.38, parity 1.02 against 1.12), with the histogram kept and the same
 // bytes at one and two threads.
 TEST(SynthEngine, OneLevelAverageHasNoBarsOnGravel) {
-  const std::string path = ANATEX_SOURCE_DIR "/../shared/data/exemplars/gravel.png";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << "exemplar not found: " << path;
-  Exemplar ex;
-  ex.image = readImage2D(path);
+  const std::optional<Exemplar> gravel = sharedExemplar("gravel");
+  if (!gravel) GTEST_SKIP() << "exemplar not found: ../shared/data/exemplars/gravel.png";
+  const Exemplar& ex = *gravel;
   SynthOptions def;
   def.size = 32;
   def.periodic = true;
