@@ -1,8 +1,10 @@
 // bench_synth: seconds and peak memory of solid synthesis (synth::synthesize) per size.
 //   bench_synth [OUT.json] [sizes...]      (default bench_synth.json, sizes 64 128 256)
 // Each size runs $ANATEX_BENCH_REPEATS times (default 3); the JSON gives every run and the
-// medians (seconds, cpu_seconds; peak_mb is the largest). $ANATEX_BENCH_SCHEDULE=
-// one-level-average times synth::useOneLevelAverage instead of the default schedule.
+// medians (seconds, cpu_seconds; peak_mb is the largest). $ANATEX_BENCH_SCHEDULE=average
+// times synth::useAverageSchedule (`anatex synth --schedule average`, with the levels of
+// synth::averageScheduleLevels: 1 for gravel), one-level-average the same with one level,
+// instead of the library's default (levels).
 // Exemplar: ../shared/data/exemplars/gravel.png (downsampled to 128 x 128, the issue's
 // setting) when present, else a synthetic 128 x 128 blob texture. Every size runs in a
 // forked child so that its peak resident memory (wait4 ru_maxrss) is its own.
@@ -70,17 +72,25 @@ int main(int argc, char** argv) {
   j["machine"] = machineDescription();
   j["threads"] = threadCount();
   j["exemplar"] = exName;
-  // $ANATEX_BENCH_SCHEDULE=one-level-average: synth::useOneLevelAverage (anatex synth
-  // --schedule one-level-average) instead of the multi-level default.
-  bool oneLevelAverage = false;
-  if (const char* e = std::getenv("ANATEX_BENCH_SCHEDULE")) {
-    oneLevelAverage = std::string(e) == "one-level-average";
-    if (!oneLevelAverage && std::string(e) != "levels") {
-      std::fprintf(stderr, "ANATEX_BENCH_SCHEDULE must be levels or one-level-average (got '%s')\n", e);
-      return 1;
-    }
+  // $ANATEX_BENCH_SCHEDULE: levels (the library default), average (synth::useAverageSchedule
+  // with synth::averageScheduleLevels), one-level-average (the same with one level).
+  std::string schedule = "levels";
+  if (const char* e = std::getenv("ANATEX_BENCH_SCHEDULE")) schedule = e;
+  int averageLevels = 0;  // 0: the levels schedule
+  double correlation = 0;
+  if (schedule == "average") {
+    const Image2D prep = synth::preparedExemplar(ex.image, synth::SynthOptions{}.exemplarSize);
+    averageLevels = synth::averageScheduleLevels({&prep, &prep, &prep}, synth::SynthOptions{}.taps, &correlation);
+    j["exemplar_correlation"] = correlation;
+  } else if (schedule == "one-level-average") {
+    averageLevels = 1;
+  } else if (schedule != "levels") {
+    std::fprintf(stderr, "ANATEX_BENCH_SCHEDULE must be levels, average or one-level-average (got '%s')\n",
+                 schedule.c_str());
+    return 1;
   }
-  j["schedule"] = oneLevelAverage ? "one-level-average" : "levels";
+  j["schedule"] = schedule;
+  if (averageLevels) j["average_levels"] = averageLevels;
   int repeats = 3;
   if (const char* e = std::getenv("ANATEX_BENCH_REPEATS")) repeats = std::max(1, std::atoi(e));
   j["repeats"] = repeats;
@@ -96,7 +106,7 @@ int main(int argc, char** argv) {
         synth::SynthOptions o;
         o.size = n;
         o.periodic = true;
-        if (oneLevelAverage) synth::useOneLevelAverage(o);
+        if (averageLevels) synth::useAverageSchedule(o, averageLevels);
         Stopwatch sw;
         synth::SynthResult r = synth::synthesize(ex, o);
         double s = sw.seconds();

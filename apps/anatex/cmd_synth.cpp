@@ -47,47 +47,47 @@ struct SynthCli {
   bool noColourTransfer = false;
   float transitionThreshold = 0.25f;
   std::string material;  // --material FILE.json: one exemplar per region (synth/material.h)
-  std::string schedule = "auto";  // --schedule: auto (default), levels or one-level-average
+  std::string schedule = "auto";  // --schedule: auto (default), average or levels
   std::string scheduleRun;        // the schedule run (auto resolved)
-  double exemplarCorrelation = -1;  // auto: the largest exemplar correlation at taps / 2
+  double exemplarCorrelation = 0;  // the largest exemplar correlation at taps / 2
+  bool correlationMeasured = false;
   CLI::App* app = nullptr;          // to ask which flags were given (--schedule defaults)
   bool given(const char* flag) const { return app && app->count(flag) > 0; }
 };
 
-// The flags that steer the schedule; with any of them given, --schedule auto keeps the
-// multi-level schedule (the user is setting the engine up by hand).
-constexpr const char* kScheduleFlags[] = {"--solver", "--levels", "--iterations", "--r", "--ann-levels",
-                                          "--start-falloff-iterations", "--feature"};
+// The flags that steer the engine by hand; with any of them given, --schedule auto runs
+// the levels schedule (the user is setting the engine up).
+constexpr const char* kEngineFlags[] = {"--solver", "--levels", "--iterations", "--r", "--ann-levels",
+                                        "--start-falloff-iterations", "--feature"};
 
-// --schedule (cube mode). auto: one-level-average when every exemplar's luminance
-// correlation at taps / 2 is below synth::kOneLevelCorrelation (its structures fit in a
-// window) and none of kScheduleFlags is given, else levels. one-level-average:
-// synth::useOneLevelAverage, then every flag given on the command line keeps its value.
+// --schedule (cube mode). average: synth::useAverageSchedule with --levels if given, else
+// synth::averageScheduleLevels (1 level when the exemplars' structures fit in a window,
+// else 3); then every flag given on the command line keeps its value. levels: the options
+// as given. auto: average unless one of kEngineFlags is given, then levels.
 void applySchedule(SynthCli& a, const std::array<const synth::Exemplar*, 3>& use) {
   a.scheduleRun = a.schedule;
   if (a.schedule == "auto") {
     bool byHand = false;
-    for (const char* f : kScheduleFlags) byHand = byHand || a.given(f);
-    for (const synth::Exemplar* e : use)
-      if (e) {
-        const Image2D prepared = synth::preparedExemplar(e->image, a.o.exemplarSize);
-        a.exemplarCorrelation =
-            std::max(a.exemplarCorrelation, synth::exemplarCorrelation(prepared, std::max(1, a.o.taps / 2)));
-      }
-    a.scheduleRun = !byHand && a.exemplarCorrelation < synth::kOneLevelCorrelation ? "one-level-average" : "levels";
+    for (const char* f : kEngineFlags) byHand = byHand || a.given(f);
+    a.scheduleRun = byHand ? "levels" : "average";
   }
-  if (a.scheduleRun != "one-level-average") return;
-  auto given = [&](const char* flag) { return a.given(flag); };
+  if (a.scheduleRun != "average") return;
+  std::array<Image2D, 3> prepared;
+  std::array<const Image2D*, 3> ptr{nullptr, nullptr, nullptr};
+  for (int i = 0; i < 3; ++i)
+    if (use[i]) {
+      prepared[i] = synth::preparedExemplar(use[i]->image, a.o.exemplarSize);
+      ptr[i] = &prepared[i];
+    }
+  const int autoLevels = synth::averageScheduleLevels(ptr, a.o.taps, &a.exemplarCorrelation);
+  a.correlationMeasured = true;
   const synth::SynthOptions parsed = a.o;
-  synth::useOneLevelAverage(a.o);
-  if (given("--solver")) a.o.solver = parsed.solver;
-  if (given("--r")) a.o.r = parsed.r;
-  if (given("--ann-levels")) a.o.annLevels = parsed.annLevels;
-  if (given("--levels")) a.o.levels = parsed.levels;
-  if (given("--iterations")) a.o.iterations = parsed.iterations;
-  else a.o.iterations.assign(static_cast<std::size_t>(a.o.levels), a.o.iterations[0]);
-  if (given("--start-falloff-iterations")) a.o.startFalloffIterations = parsed.startFalloffIterations;
-  else a.o.startFalloffIterations = {a.o.iterations[0], *std::max_element(a.o.iterations.begin(), a.o.iterations.end())};
+  synth::useAverageSchedule(a.o, a.given("--levels") ? parsed.levels : autoLevels);
+  if (a.given("--solver")) a.o.solver = parsed.solver;
+  if (a.given("--r")) a.o.r = parsed.r;
+  if (a.given("--ann-levels")) a.o.annLevels = parsed.annLevels;
+  if (a.given("--iterations")) a.o.iterations = parsed.iterations;
+  if (a.given("--start-falloff-iterations")) a.o.startFalloffIterations = parsed.startFalloffIterations;
 }
 
 Image2D loadExemplar(const std::string& path, const char* flag) {
@@ -298,8 +298,8 @@ void runGuided(SynthCli& a) {
 
 void run(SynthCli& a) {
   applyCommon(a.common);
-  if (a.schedule != "auto" && a.schedule != "levels" && a.schedule != "one-level-average")
-    fail("--schedule must be auto, levels or one-level-average (got '{}')", a.schedule);
+  if (a.schedule != "auto" && a.schedule != "average" && a.schedule != "levels")
+    fail("--schedule must be auto, average or levels (got '{}')", a.schedule);
   if (a.given("--schedule") && a.schedule != "levels" && !a.coords.empty())
     fail("--schedule {}: cube mode only (not with --coords)", a.schedule);
   // engine choices shared by both modes
@@ -396,8 +396,9 @@ void run(SynthCli& a) {
   P["levels"] = o.levels;
   P["schedule"] = a.scheduleRun;  // as run; schedule_requested: the flag
   P["schedule_requested"] = a.schedule;
-  if (a.schedule == "auto") P["exemplar_correlation"] = a.exemplarCorrelation;
+  if (a.correlationMeasured) P["exemplar_correlation"] = a.exemplarCorrelation;
   P["iterations"] = o.iterations;
+  P["band_transfer"] = o.bandTransfer;
   P["taps"] = o.taps;
   P["step"] = o.step;
   P["r"] = o.r;
@@ -546,6 +547,9 @@ void registerSynth(CLI::App& app) {
   sub->add_option("--index-histogram", a->o.indexHistogramWeight, "Index histogram re-weighting lambda")
       ->capture_default_str();
   sub->add_flag("--no-histogram-transfer", a->noHistogramTransfer, "No CDF histogram transfer per iteration");
+  sub->add_flag("--band-transfer", a->o.bandTransfer,
+                "On finer levels, match the histogram of the solid's fine band (S - blur S) to the exemplar's "
+                "(Heeger-Bergen) before each histogram transfer; part of --schedule average");
   sub->add_option("--feature-weight", a->o.featureWeight, "Weight of the feature channel")->capture_default_str();
   sub->add_option("--axes", a->axes, "Slice orientations constrained (letters of xyz)")->capture_default_str();
   sub->add_option("--coords", a->coords, "Guided mode: a folder written by `anatex coords`; the texture follows "
@@ -567,12 +571,11 @@ void registerSynth(CLI::App& app) {
       ->expected(3);
   sub->add_flag("--no-colour-transfer", a->noColourTransfer, "Guided mode: keep --exemplar-across's own colours");
   sub->add_option("--schedule", a->schedule,
-                  "Cube mode: levels (multi-level, copies the best proposal), one-level-average (Kopf's average "
-                  "at one level with the falloff throughout: sharper, bar-free slices for fine-grained exemplars "
-                  "such as gravel and grass; blocky for structures larger than --taps) or auto: one-level-average "
-                  "when every exemplar's luminance correlation at taps/2 is below 0.2 and no engine flag (--solver, "
-                  "--levels, --iterations, --r, --ann-levels, --start-falloff-iterations, --feature) is given, "
-                  "else levels")
+                  "Cube mode: average (Kopf's weighted average of all proposals with the band transfer: 1 level "
+                  "when the exemplar's luminance correlation at taps/2 is below 0.2, as for gravel and grass, else "
+                  "3; --levels overrides), levels (3 levels copying the best proposal: the engine as set by the "
+                  "other flags) or auto: average, unless an engine flag (--solver, --levels, --iterations, --r, "
+                  "--ann-levels, --start-falloff-iterations, --feature) is given")
       ->capture_default_str();
   a->app = sub;
   sub->callback([a] { run(*a); });

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <bit>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <map>
 #include <memory>
@@ -822,6 +823,94 @@ class Engine {
   }
 
   // Per-channel CDF transfer of the active voxels to the exemplar's distribution.
+  // SynthOptions::bandTransfer (Heeger & Bergen 1995, one band): per colour channel, the
+  // fine band S - B(S) of the active voxels gets the histogram of the exemplar levels'
+  // E - B(E) (pooled over the used exemplars; B: binomial 1 4 6 4 1 / 16, separable,
+  // wrapped when periodic, clamped otherwise) and is added back to B(S). Ranks are
+  // unique (ties broken by voxel index), so the result does not depend on threads.
+  void bandTransfer() {
+    const int cc = colourC_, C = S_.C;
+    const Index3 n = S_.d;
+    const std::size_t V = voxelCount();
+    constexpr float k[5] = {1 / 16.f, 4 / 16.f, 6 / 16.f, 4 / 16.f, 1 / 16.f};
+    auto wrap = [&](int c, int d) { return o_.periodic ? ((c % n[d]) + n[d]) % n[d] : std::clamp(c, 0, n[d] - 1); };
+    for (int ch = 0; ch < cc; ++ch) {
+      std::vector<float> blur(V), tmp(V);
+      parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) { blur[v] = S_.val[v * C + ch]; });
+      for (int d = 0; d < 3; ++d) {
+        parallelFor(static_cast<std::int64_t>(n[1]) * n[2], [&](std::int64_t row) {
+          const int y = static_cast<int>(row % n[1]), z = static_cast<int>(row / n[1]);
+          for (int x = 0; x < n[0]; ++x) {
+            float acc = 0;
+            for (int t = -2; t <= 2; ++t) {
+              int q[3] = {x, y, z};
+              q[d] = wrap(q[d] + t, d);
+              acc += k[t + 2] * blur[lin(q[0], q[1], q[2])];
+            }
+            tmp[lin(x, y, z)] = acc;
+          }
+        });
+        std::swap(blur, tmp);
+      }
+      std::vector<float> target;
+      for (int e = 0; e < static_cast<int>(distinct_.size()); ++e) {
+        bool used = false;
+        for (int a = 0; a < 3; ++a) used = used || exOf_[a] == e;
+        if (!used) continue;
+        const FloatImage& I = distinct_[e].level[level_].image;
+        const int W = I.width, H = I.height;
+        std::vector<float> bx(static_cast<std::size_t>(W) * H);
+        for (int y = 0; y < H; ++y)
+          for (int x = 0; x < W; ++x) {
+            float acc = 0;
+            for (int t = -2; t <= 2; ++t) acc += k[t + 2] * I.at(std::clamp(x + t, 0, W - 1), y, ch);
+            bx[static_cast<std::size_t>(y) * W + x] = acc;
+          }
+        for (int y = 0; y < H; ++y)
+          for (int x = 0; x < W; ++x) {
+            float acc = 0;
+            for (int t = -2; t <= 2; ++t) acc += k[t + 2] * bx[static_cast<std::size_t>(std::clamp(y + t, 0, H - 1)) * W + x];
+            target.push_back(I.at(x, y, ch) - acc);
+          }
+      }
+      std::sort(target.begin(), target.end());
+      // Sort keys: the band value's bits made order-preserving (upper 32 bits), then the
+      // voxel index (lower 32): unique, so the ranks are deterministic.
+      std::vector<std::uint64_t> keys;
+      keys.reserve(V);
+      for (std::size_t v = 0; v < V; ++v) {
+        if (!S_.active.empty() && !S_.active[v]) continue;
+        const float b = S_.val[v * C + ch] - blur[v];
+        std::uint32_t u;
+        std::memcpy(&u, &b, sizeof u);
+        u = (u & 0x80000000u) ? ~u : (u | 0x80000000u);
+        keys.push_back((static_cast<std::uint64_t>(u) << 32) | static_cast<std::uint32_t>(v));
+      }
+      if (keys.empty() || target.empty()) continue;
+      {  // sort: chunks in parallel, then merged (the keys are unique: one order)
+        const std::size_t K = keys.size(), P = std::max<std::size_t>(1, std::min<std::size_t>(threadCount(), K / 65536 + 1));
+        std::vector<std::size_t> cut(P + 1);
+        for (std::size_t i = 0; i <= P; ++i) cut[i] = K * i / P;
+        parallelForDynamic(static_cast<std::int64_t>(P), 1, [&](std::int64_t i) {
+          std::sort(keys.begin() + static_cast<std::ptrdiff_t>(cut[i]), keys.begin() + static_cast<std::ptrdiff_t>(cut[i + 1]));
+        });
+        for (std::size_t w = 1; w < P; w *= 2)
+          for (std::size_t i = 0; i + w < P; i += 2 * w)
+            std::inplace_merge(keys.begin() + static_cast<std::ptrdiff_t>(cut[i]),
+                               keys.begin() + static_cast<std::ptrdiff_t>(cut[i + w]),
+                               keys.begin() + static_cast<std::ptrdiff_t>(cut[std::min(i + 2 * w, P)]));
+      }
+      const double M = static_cast<double>(keys.size()), T = static_cast<double>(target.size());
+      parallelFor(static_cast<std::int64_t>(keys.size()), [&](std::int64_t r) {
+        const double t = std::clamp((r + 0.5) / M * T - 0.5, 0.0, T - 1);
+        const std::size_t i0 = static_cast<std::size_t>(t), i1 = std::min<std::size_t>(i0 + 1, target.size() - 1);
+        const double fr = t - i0;
+        const std::size_t v = static_cast<std::uint32_t>(keys[r]);
+        S_.val[v * C + ch] = blur[v] + static_cast<float>(target[i0] * (1 - fr) + target[i1] * fr);
+      });
+    }
+  }
+
   void histogramTransfer() {
     // Target: all pixels of the used exemplars at this level (pooled).
     const int cc = colourC_;
@@ -1615,6 +1704,7 @@ SynthResult Engine::run() {
       pass_ = Pass::Solver;
       slicePenalty_ = 0;
       const double tOpt = isw.seconds();
+      if (o_.bandTransfer && level_ > 0) bandTransfer();
       if (o_.histogramTransfer) histogramTransfer();
       rec.seconds = isw.seconds();
       rec.searchSeconds = tSearch;
@@ -1644,6 +1734,7 @@ SynthResult Engine::run() {
         optimise(nullptr, true);
         pass_ = Pass::Solver;
       }
+      if (o_.bandTransfer && level_ > 0) bandTransfer();
       if (o_.histogramTransfer) histogramTransfer();
       const IterationRecord interpolated =
           step(0, -1, userFalloff > 0 ? userFalloff : o_.startFalloff, o_.upsamplePenalty, Pass::Solver);
@@ -1719,13 +1810,16 @@ SynthResult Engine::run() {
 
 }  // namespace
 
-void useOneLevelAverage(SynthOptions& o) {
+void useAverageSchedule(SynthOptions& o, int levels) {
+  if (levels < 1) fail("--levels must be >= 1 (got {})", levels);
   o.solver = Solver::Average;
-  o.levels = 1;
-  o.iterations = {6};
+  o.levels = levels;
+  o.iterations.assign(static_cast<std::size_t>(levels), 4);
+  o.iterations[0] = 6;
   o.r = 0.3;
   o.annLevels = 0;
-  o.startFalloffIterations = {6, 6};
+  o.startFalloffIterations = {6, 4};
+  o.bandTransfer = true;
 }
 
 double exemplarCorrelation(const Image2D& img, int lag) {
@@ -1757,6 +1851,14 @@ double exemplarCorrelation(const Image2D& img, int lag) {
     best = std::max(best, sum / (double(W - dx) * (H - dy) * var));
   }
   return best;
+}
+
+int averageScheduleLevels(const std::array<const Image2D*, 3>& prepared, int taps, double* correlation) {
+  double worst = -1;
+  for (const Image2D* e : prepared)
+    if (e) worst = std::max(worst, exemplarCorrelation(*e, std::max(1, taps / 2)));
+  if (correlation) *correlation = worst;
+  return worst < kOneLevelCorrelation ? 1 : 3;
 }
 
 SynthResult synthesize(const std::array<const Exemplar*, 3>& exemplars, const SynthOptions& options,

@@ -804,44 +804,19 @@ TEST_F(Cli, SynthExemplarSheetIsAGuidedModeFlag) {
   EXPECT_NE(readText(dir_ / "avg" / "texture.nii.gz"), readText(dir_ / "p" / "texture.nii.gz"));
 }
 
-// `--schedule one-level-average` (cube mode) runs synth::useOneLevelAverage and records
-// it; a flag given with it keeps its value; `auto` picks it by the exemplar's correlation;
-// a bad value, or the guided mode, is refused naming the flag and leaves the output
-// folder as it was.
-TEST_F(Cli, SynthScheduleSetsTheOneLevelAverage) {
+// `--schedule average` (cube mode) runs synth::useAverageSchedule with the levels that
+// the exemplar's correlation asks for, and records it; a flag given with it keeps its
+// value; `auto`, the default, is the average unless an engine flag is given; a bad value,
+// or the guided mode, is refused naming the flag and leaves the output folder as it was.
+TEST_F(Cli, SynthScheduleSetsTheAverage) {
   writeGuidedExemplars(dir_);
-  Result r = anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--schedule", "one-level-average",
-                     "--exemplar-size", "0", "--out", "s", "--quiet"});
-  ASSERT_EQ(r.rc, 0) << r.describe();
-  for (const char* f : {"solid.nii.gz", "slices.png", "report.json"}) EXPECT_TRUE(fs::exists(dir_ / "s" / f)) << f;
-  json p = readReport(dir_ / "s" / "report.json")["parameters"];
-  EXPECT_EQ(p.value("schedule", ""), "one-level-average");
-  EXPECT_EQ(p.value("solver", ""), "average");
-  EXPECT_EQ(p.value("levels", 0), 1);
-  EXPECT_EQ(p["iterations"], json::array({6}));
-  EXPECT_DOUBLE_EQ(p.value("r", 0.0), 0.3);
-  EXPECT_EQ(p.value("ann_levels", -1), 0);
-  r = anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--schedule", "one-level-average", "--r", "0.5",
-              "--levels", "2", "--exemplar-size", "0", "--out", "s2", "--quiet"});
-  ASSERT_EQ(r.rc, 0) << r.describe();
-  p = readReport(dir_ / "s2" / "report.json")["parameters"];
-  EXPECT_DOUBLE_EQ(p.value("r", 0.0), 0.5);
-  EXPECT_EQ(p.value("levels", 0), 2);
-  EXPECT_EQ(p["iterations"], json::array({6, 6}));
-  EXPECT_EQ(p.value("solver", ""), "average");
-  r = anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--periodic", "--schedule", "levels",
-              "--exemplar-size", "0", "--out", "d", "--quiet"});
-  ASSERT_EQ(r.rc, 0) << r.describe();
-  EXPECT_EQ(readReport(dir_ / "d" / "report.json")["parameters"].value("solver", ""), "best");
-  EXPECT_NE(readText(dir_ / "d" / "solid.nii.gz"), readText(dir_ / "s" / "solid.nii.gz"));
-  // auto (the default): white noise has no structure beyond a pixel, so it takes the
-  // one-level average; stripes 4 px apart correlate at taps / 2 = 4 px, so they keep the
-  // levels, and so does noise when an engine flag is given.
+  // White noise has no structure beyond a pixel (one level); stripes 4 px apart correlate
+  // at taps / 2 = 4 px (three levels).
   anatex::Image2D noise(48, 48, 1);
   for (int y = 0; y < 48; ++y)
     for (int x = 0; x < 48; ++x) noise.at(x, y, 0) = static_cast<std::uint8_t>(40 + 170 * anatex::uniform01(9, x, y));
   anatex::writePng(dir_ / "noise.png", noise);
-  auto autoRun = [&](const std::string& png, std::vector<std::string> extra, const std::string& outName) {
+  auto synth = [&](const std::string& png, std::vector<std::string> extra, const std::string& outName) {
     std::vector<std::string> args = {"synth", "--exemplar", png, "--size", "16", "--periodic", "--exemplar-size", "0",
                                      "--out", outName, "--quiet"};
     args.insert(args.end(), extra.begin(), extra.end());
@@ -849,15 +824,36 @@ TEST_F(Cli, SynthScheduleSetsTheOneLevelAverage) {
     EXPECT_EQ(rr.rc, 0) << rr.describe();
     return readReport(dir_ / outName / "report.json")["parameters"];
   };
-  p = autoRun("noise.png", {}, "an");
-  EXPECT_EQ(p.value("schedule_requested", ""), "auto");
-  EXPECT_EQ(p.value("schedule", ""), "one-level-average");
+  json p = synth("noise.png", {"--schedule", "average"}, "n");
+  for (const char* f : {"solid.nii.gz", "slices.png", "report.json"}) EXPECT_TRUE(fs::exists(dir_ / "n" / f)) << f;
+  EXPECT_EQ(p.value("schedule", ""), "average");
   EXPECT_EQ(p.value("solver", ""), "average");
+  EXPECT_EQ(p.value("levels", 0), 1);
+  EXPECT_EQ(p["iterations"], json::array({6}));
+  EXPECT_DOUBLE_EQ(p.value("r", 0.0), 0.3);
+  EXPECT_EQ(p.value("ann_levels", -1), 0);
+  EXPECT_TRUE(p.value("band_transfer", false));
   EXPECT_LT(std::abs(p.value("exemplar_correlation", 1.0)), 0.2);
-  p = autoRun("stripes.png", {}, "as");
-  EXPECT_EQ(p.value("schedule", ""), "levels");
+  p = synth("stripes.png", {"--schedule", "average"}, "s");
+  EXPECT_EQ(p.value("levels", 0), 3);
+  EXPECT_EQ(p["iterations"], json::array({6, 4, 4}));
   EXPECT_GT(p.value("exemplar_correlation", 0.0), 0.2);
-  p = autoRun("noise.png", {"--levels", "2"}, "al");
+  p = synth("stripes.png", {"--schedule", "average", "--r", "0.5", "--levels", "2"}, "s2");
+  EXPECT_DOUBLE_EQ(p.value("r", 0.0), 0.5);
+  EXPECT_EQ(p.value("levels", 0), 2);
+  EXPECT_EQ(p["iterations"], json::array({6, 4}));
+  EXPECT_EQ(p.value("solver", ""), "average");
+  p = synth("stripes.png", {"--schedule", "levels"}, "d");
+  EXPECT_EQ(p.value("solver", ""), "best");
+  EXPECT_FALSE(p.value("band_transfer", true));
+  EXPECT_EQ(p.count("exemplar_correlation"), 0u);
+  EXPECT_NE(readText(dir_ / "d" / "solid.nii.gz"), readText(dir_ / "s" / "solid.nii.gz"));
+  // auto: the average, byte for byte, unless an engine flag is given
+  p = synth("stripes.png", {}, "a");
+  EXPECT_EQ(p.value("schedule_requested", ""), "auto");
+  EXPECT_EQ(p.value("schedule", ""), "average");
+  EXPECT_EQ(readText(dir_ / "a" / "solid.nii.gz"), readText(dir_ / "s" / "solid.nii.gz"));
+  p = synth("noise.png", {"--levels", "2"}, "al");
   EXPECT_EQ(p.value("schedule", ""), "levels");
   EXPECT_EQ(p.value("solver", ""), "best");
   const fs::path out = preparedOut();
@@ -865,8 +861,8 @@ TEST_F(Cli, SynthScheduleSetsTheOneLevelAverage) {
                              out.string(), "--quiet"}),
                      {"--schedule", "fast"}, out);
   guidedCoords();
-  expectCleanFailure(anatex({"synth", "--coords", "c", "--exemplar", "stripes.png", "--schedule", "one-level-average",
-                             "--out", out.string(), "--quiet"}),
+  expectCleanFailure(anatex({"synth", "--coords", "c", "--exemplar", "stripes.png", "--schedule", "average", "--out",
+                             out.string(), "--quiet"}),
                      {"--schedule", "cube mode"}, out);
 }
 

@@ -678,7 +678,8 @@ TEST(SynthEngine, FinalBlendBreaksRepeatsAndIsDeterministic) {
   EXPECT_THROW(bad.validate(), Error);
 }
 
-// --schedule one-level-average (useOneLevelAverage) on gravel, a fine-grained exemplar:
+// The average schedule at one level (useAverageSchedule(o, 1), what `--schedule average`
+// runs for gravel) on gravel, a fine-grained exemplar:
 // Kopf's average at one level gives slices without bars, so its oblique-slice spectrum,
 // axis-aligned edge excess and gradient parity are below the multi-level `best`
 // default's (docs/synthesis.md, "Round 4"; measured at 32^3 and 64^3: oblique spectrum
@@ -692,7 +693,7 @@ TEST(SynthEngine, OneLevelAverageHasNoBarsOnGravel) {
   def.size = 32;
   def.periodic = true;
   SynthOptions avg = def;
-  useOneLevelAverage(avg);
+  useAverageSchedule(avg, 1);
   EXPECT_EQ(avg.solver, Solver::Average);
   EXPECT_EQ(avg.levels, 1);
   EXPECT_EQ(avg.size, 32);
@@ -744,4 +745,40 @@ TEST(SynthEngine, ExemplarCorrelationOfKnownImages) {
   EXPECT_DOUBLE_EQ(exemplarCorrelation(flat, 4), 1.0);
   EXPECT_LT(std::abs(exemplarCorrelation(noise, 4)), 0.05);
   EXPECT_THROW(exemplarCorrelation(flat, 0), anatex::Error);
+}
+
+// The band transfer (SynthOptions::bandTransfer) on the average schedule's finer levels:
+// without it the average keeps the blur of the interpolated start (docs/synthesis.md,
+// "Round 4": gravel 64^3, 3 levels, spectrum axes s1 0.71 without, 0.30 with), with it
+// the finer level sharpens; deterministic across thread counts, histogram kept.
+TEST(SynthEngine, BandTransferSharpensTheFinerLevelsOfTheAverage) {
+  const std::optional<Exemplar> gravel = sharedExemplar("gravel");
+  if (!gravel) GTEST_SKIP() << "exemplar not found: ../shared/data/exemplars/gravel.png";
+  const Exemplar& ex = *gravel;
+  SynthOptions band;
+  band.size = 32;
+  band.periodic = true;
+  useAverageSchedule(band, 2);
+  EXPECT_TRUE(band.bandTransfer);
+  EXPECT_EQ(band.iterations, (std::vector<int>{6, 4}));
+  SynthOptions plain = band;
+  plain.bandTransfer = false;
+  auto [a, b] = atOneAndTwoThreads(ex, band);
+  EXPECT_TRUE(a.gray.data == b.gray.data);
+  MetricsOptions mo;
+  mo.spacings = {1};
+  mo.samplesPerOrientation = 1500;
+  mo.exemplarSamples = 600;
+  mo.periodic = true;
+  auto spectrum = [&](const SynthResult& r) {
+    return computeMetrics(toSamples(r.gray), {&ex.image, &ex.image, &ex.image}, mo)["spectrum"]["1"]["axes"].get<double>();
+  };
+  const double sBand = spectrum(a), sPlain = spectrum(synthesize(ex, plain));
+  std::printf("spectrum axes s1: band transfer %.3f, without %.3f\n", sBand, sPlain);
+  EXPECT_LT(sBand, 0.7 * sPlain);
+  Image2D prep = preparedExemplar(ex.image, band.exemplarSize);
+  auto s = channelStats(a, 0, true);
+  auto e = imageStats(prep, 0);
+  EXPECT_NEAR(s[0], e[0], 0.01 * e[0]);
+  EXPECT_NEAR(s[1], e[1], 0.02 * e[1]);
 }

@@ -238,6 +238,15 @@ struct SynthOptions {
   double indexHistogramWeight = 4.0;   // --index-histogram: lambda_i (0: off)
   int histogramBins = 16;              // colour histogram bins per channel
   bool histogramTransfer = true;       // --no-histogram-transfer turns off step 3
+  // --band-transfer: on finer levels (level > 0), before each histogram transfer, the
+  // solid's fine band S - B(S) is matched, per colour channel, to the histogram of the
+  // exemplar level's fine band E - B(E) (B: the binomial 1 4 6 4 1 / 16 along x, y and z
+  // for the solid, along x and y for the exemplar), and added back to B(S): a band-pass
+  // histogram match in the manner of Heeger and Bergen 1995. The average solver blurs the
+  // fine detail on which the orientations disagree; this restores its contrast, so that
+  // a finer level sharpens instead of keeping the blur of its interpolated start
+  // (docs/synthesis.md, "Round 4"). Used by useAverageSchedule; off by default.
+  bool bandTransfer = false;
   double featureWeight = 1.0;          // --feature-weight: weight of the signed-distance
                                        //   channel (its values are distance * 255 / taps * w)
   std::array<bool, 3> axes = {true, true, true};  // --axes: slice orientations constrained
@@ -246,19 +255,19 @@ struct SynthOptions {
   void validate() const;
 };
 
-// The one-level average schedule (`anatex synth --schedule one-level-average`): Kopf
-// 2007's IRLS weighted mean (eq. 3) as the solver, at a single level that starts from
-// random exemplar pixels and random matches (k-coherence search from the start,
-// annLevels = 0), with the start falloff (Kwatra 2005 Gaussian weighting, sigma
-// startFalloff taps) in every iteration and a sharper robust exponent r = 0.3;
-// 6 iterations. Sets solver, levels, iterations, r, annLevels and
-// startFalloffIterations of `o` and keeps the rest. The three orientations' proposals are
-// averaged at every voxel instead of one of them winning it, so the slices have no bars
-// (docs/synthesis.md, "Round 4"): on fine-grained exemplars (gravel, grass at 64^3-128^3)
-// it beats the multi-level `best` default on the spectrum, oblique spectrum, axis-aligned
-// edge and parity figures. Exemplars with structures larger than the window (ihc, brick)
-// need the coarse levels, and come out blocky with it.
-void useOneLevelAverage(SynthOptions& o);
+// The average schedule (`anatex synth --schedule average`): Kopf 2007's IRLS weighted
+// mean (eq. 3) as the solver, with a sharper robust exponent r = 0.3, k-coherence search
+// from the first iteration on random matches (annLevels = 0), the start falloff (Kwatra
+// 2005 Gaussian weighting, sigma startFalloff taps) in every iteration, and on finer
+// levels the band transfer (bandTransfer). `levels` levels (1-3 tested), 6 iterations at
+// the coarsest and 4 at each finer one. Sets solver, levels, iterations, r, annLevels,
+// startFalloffIterations and bandTransfer of `o` and keeps the rest. Every voxel averages
+// the proposals of all three orientations instead of copying one of them, so the slices
+// have no bars (docs/synthesis.md, "Round 4"). One level suits exemplars whose structures
+// fit inside a window (gravel, grass: it beats the `best` default on the spectrum,
+// oblique spectrum, axis-aligned edge and parity figures); larger structures (ihc,
+// brick) need 3 levels, and come out blocky with one.
+void useAverageSchedule(SynthOptions& o, int levels);
 
 // The normalised autocorrelation of an exemplar's luminance (the mean of its colour
 // channels) at a shift of `lag` pixels, the larger of the shifts along columns (x) and
@@ -269,10 +278,16 @@ void useOneLevelAverage(SynthOptions& o);
 // brick 0.56, ihc 0.80.
 double exemplarCorrelation(const Image2D& prepared, int lag);
 
-// `--schedule auto` (the CLI's default in cube mode) picks useOneLevelAverage when every
-// exemplar's correlation at taps / 2 is below this, i.e. its structures fit well inside
-// one window, and the multi-level default otherwise (docs/synthesis.md, "Round 4").
+// The average schedule runs one level when every exemplar's correlation at taps / 2 is
+// below this (its structures fit well inside one window), else 3 (docs/synthesis.md,
+// "Round 4").
 constexpr double kOneLevelCorrelation = 0.2;
+
+// The number of levels of the average schedule for these exemplars (preparedExemplar
+// images; null entries are skipped): 1 when exemplarCorrelation(e, max(1, taps / 2)) <
+// kOneLevelCorrelation for every exemplar, else 3. `correlation`, when given, receives the
+// largest of their correlations.
+int averageScheduleLevels(const std::array<const Image2D*, 3>& prepared, int taps, double* correlation = nullptr);
 
 // Energy record of one search: mean over centres and axes of the RMS per-tap distance
 // sqrt(||s - e||^2 / (N^2 C)) (8-bit units, all channels incl. the feature) between each
