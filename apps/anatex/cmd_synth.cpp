@@ -494,7 +494,9 @@ void registerSynth(CLI::App& app) {
       ->capture_default_str()
       ->each([a](const std::string&) { a->sizeGiven = true; });
   sub->add_flag("--periodic", a->o.periodic, "Periodic (tileable) solid; default bounded");
-  sub->add_option("--levels", a->o.levels, "Pyramid levels")->capture_default_str();
+  sub->add_option("--levels", a->o.levels,
+                  "Pyramid levels (the default shown is --schedule levels'; --schedule average picks 1 or 3)")
+      ->capture_default_str();
   sub->add_option("--iterations", a->iterations, "Optimisation iterations per level, coarse first, after each finer level's upsampling projection (default 6 3 2)");
   sub->add_option("--taps", a->o.taps, "Neighbourhood size N (N x N)")->capture_default_str();
   sub->add_option("--step", a->o.step, "Centre spacing in slice planes")->capture_default_str();
@@ -508,7 +510,10 @@ void registerSynth(CLI::App& app) {
   sub->add_option("--ann-eps", a->o.annEps, "ANN relative error bound")->capture_default_str();
   sub->add_option("--coherence-k", a->o.coherenceK, "k-coherence set size")->capture_default_str();
   sub->add_option("--random-candidates", a->o.randomCandidates, "Random candidates per query")->capture_default_str();
-  sub->add_option("--solver", a->solver, "best, vote, discrete or average")->capture_default_str();
+  sub->add_option("--solver", a->solver,
+                  "best, vote, discrete or average (the default shown is --schedule levels'; --schedule average "
+                  "sets average)")
+      ->capture_default_str();
   sub->add_option("--patch-falloff", a->o.patchFalloff,
                   "Gaussian falloff sigma (in taps) of proposal weights from the patch centre; 0 = flat")
       ->capture_default_str();
