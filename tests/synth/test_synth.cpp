@@ -485,6 +485,26 @@ std::optional<Exemplar> sharedExemplar(const std::string& name) {
   ex.image = readImage2D(path);
   return ex;
 }
+
+// Metrics at spacing 1 only, on fewer samples, of periodic solids: enough to compare two.
+MetricsOptions quickMetrics() {
+  MetricsOptions mo;
+  mo.spacings = {1};
+  mo.samplesPerOrientation = 1500;
+  mo.exemplarSamples = 600;
+  mo.periodic = true;
+  return mo;
+}
+
+// The solid's mean within 1 % and its standard deviation within 2 % of the prepared
+// exemplar's (channel 0).
+void expectExemplarHistogram(const SynthResult& r, const Exemplar& ex, int exemplarSize) {
+  const Image2D prep = preparedExemplar(ex.image, exemplarSize);
+  auto s = channelStats(r, 0, true);
+  auto e = imageStats(prep, 0);
+  EXPECT_NEAR(s[0], e[0], 0.01 * e[0]);
+  EXPECT_NEAR(s[1], e[1], 0.02 * e[1]);
+}
 }  // namespace
 
 TEST(SynthEngine, RealExemplarGravelHistogram) {
@@ -703,12 +723,7 @@ TEST(SynthEngine, OneLevelAverageHasNoBarsOnGravel) {
   ASSERT_EQ(a.iterations.size(), 7u);
   for (std::size_t i = 1; i < a.iterations.size(); ++i)
     EXPECT_LT(a.iterations[i].energy, a.iterations[i - 1].energy) << "record " << i;
-  Image2D prep = preparedExemplar(ex.image, def.exemplarSize);
-  MetricsOptions mo;
-  mo.spacings = {1};
-  mo.samplesPerOrientation = 1500;
-  mo.exemplarSamples = 600;
-  mo.periodic = true;
+  const MetricsOptions mo = quickMetrics();
   nlohmann::json fa = computeMetrics(toSamples(a.gray), {&ex.image, &ex.image, &ex.image}, mo);
   nlohmann::json fd = computeMetrics(toSamples(synthesize(ex, def).gray), {&ex.image, &ex.image, &ex.image}, mo);
   const double oa = fa["spectrum"]["1"]["oblique"].get<double>(), od = fd["spectrum"]["1"]["oblique"].get<double>();
@@ -722,10 +737,7 @@ TEST(SynthEngine, OneLevelAverageHasNoBarsOnGravel) {
   EXPECT_LT(pa, pd - 0.04);
   EXPECT_LT(ea, ed);
   EXPECT_LT(ea, 1.0);
-  auto s = channelStats(a, 0, true);
-  auto e = imageStats(prep, 0);
-  EXPECT_NEAR(s[0], e[0], 0.01 * e[0]);
-  EXPECT_NEAR(s[1], e[1], 0.02 * e[1]);
+  expectExemplarHistogram(a, ex, def.exemplarSize);
 }
 
 // exemplarCorrelation on analytic images: l = sin(2 pi x / 16) + sin(2 pi y / 16) has the
@@ -765,20 +777,12 @@ TEST(SynthEngine, BandTransferSharpensTheFinerLevelsOfTheAverage) {
   plain.bandTransfer = false;
   auto [a, b] = atOneAndTwoThreads(ex, band);
   EXPECT_TRUE(a.gray.data == b.gray.data);
-  MetricsOptions mo;
-  mo.spacings = {1};
-  mo.samplesPerOrientation = 1500;
-  mo.exemplarSamples = 600;
-  mo.periodic = true;
+  const MetricsOptions mo = quickMetrics();
   auto spectrum = [&](const SynthResult& r) {
     return computeMetrics(toSamples(r.gray), {&ex.image, &ex.image, &ex.image}, mo)["spectrum"]["1"]["axes"].get<double>();
   };
   const double sBand = spectrum(a), sPlain = spectrum(synthesize(ex, plain));
   std::printf("spectrum axes s1: band transfer %.3f, without %.3f\n", sBand, sPlain);
   EXPECT_LT(sBand, 0.7 * sPlain);
-  Image2D prep = preparedExemplar(ex.image, band.exemplarSize);
-  auto s = channelStats(a, 0, true);
-  auto e = imageStats(prep, 0);
-  EXPECT_NEAR(s[0], e[0], 0.01 * e[0]);
-  EXPECT_NEAR(s[1], e[1], 0.02 * e[1]);
+  expectExemplarHistogram(a, ex, band.exemplarSize);
 }
