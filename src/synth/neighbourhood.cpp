@@ -51,10 +51,10 @@ FloatImage downsampleToMaxSide(const FloatImage& img, int maxSide) {
   return out;
 }
 
-FloatImage pyramidDown(const FloatImage& img) {
-  static const float k[5] = {1.f / 16, 4.f / 16, 6.f / 16, 4.f / 16, 1.f / 16};
+FloatImage binomialBlur(const FloatImage& img) {
+  const float* k = kBinomial5;
   int w = img.width, h = img.height, C = img.channels;
-  FloatImage tmp(w, h, C);
+  FloatImage tmp(w, h, C), out(w, h, C);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
       for (int c = 0; c < C; ++c) {
@@ -62,15 +62,23 @@ FloatImage pyramidDown(const FloatImage& img) {
         for (int t = -2; t <= 2; ++t) s += k[t + 2] * img.at(std::clamp(x + t, 0, w - 1), y, c);
         tmp.at(x, y, c) = s;
       }
-  int w2 = (w + 1) / 2, h2 = (h + 1) / 2;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      for (int c = 0; c < C; ++c) {
+        float s = 0;
+        for (int t = -2; t <= 2; ++t) s += k[t + 2] * tmp.at(x, std::clamp(y + t, 0, h - 1), c);
+        out.at(x, y, c) = s;
+      }
+  return out;
+}
+
+FloatImage pyramidDown(const FloatImage& img) {
+  const FloatImage b = binomialBlur(img);
+  int w2 = (img.width + 1) / 2, h2 = (img.height + 1) / 2, C = img.channels;
   FloatImage out(w2, h2, C);
   for (int y = 0; y < h2; ++y)
     for (int x = 0; x < w2; ++x)
-      for (int c = 0; c < C; ++c) {
-        float s = 0;
-        for (int t = -2; t <= 2; ++t) s += k[t + 2] * tmp.at(2 * x, std::clamp(2 * y + t, 0, h - 1), c);
-        out.at(x, y, c) = s;
-      }
+      for (int c = 0; c < C; ++c) out.at(x, y, c) = b.at(2 * x, 2 * y, c);
   return out;
 }
 

@@ -173,6 +173,7 @@ class Engine {
   std::vector<std::optional<FloatImage>> transitionFinest_;
   std::vector<std::vector<FloatImage>> transitionLevels_;  // distinct -> level -> image
   int colourC_ = 0, C_ = 0;
+  std::map<int, std::vector<float>> bandTargets_;  // bandTarget: level * 8 + channel
   bool feature_ = false;
   SynthResult result_;
   LevelState S_;
@@ -823,6 +824,25 @@ class Engine {
   }
 
   // Per-channel CDF transfer of the active voxels to the exemplar's distribution.
+  // The sorted fine band E - B(E) of channel ch of the used exemplars at this level
+  // (pooled), for bandTransfer; computed once per (level, channel).
+  const std::vector<float>& bandTarget(int ch) {
+    const int key = level_ * 8 + ch;
+    if (auto it = bandTargets_.find(key); it != bandTargets_.end()) return it->second;
+    std::vector<float>& target = bandTargets_[key];
+    for (int e = 0; e < static_cast<int>(distinct_.size()); ++e) {
+      bool used = false;
+      for (int a = 0; a < 3; ++a) used = used || exOf_[a] == e;
+      if (!used) continue;
+      const FloatImage& I = distinct_[e].level[level_].image;
+      const FloatImage B = binomialBlur(I);
+      for (int y = 0; y < I.height; ++y)
+        for (int x = 0; x < I.width; ++x) target.push_back(I.at(x, y, ch) - B.at(x, y, ch));
+    }
+    std::sort(target.begin(), target.end());
+    return target;
+  }
+
   // SynthOptions::bandTransfer (Heeger & Bergen 1995, one band): per colour channel, the
   // fine band S - B(S) of the active voxels gets the histogram of the exemplar levels'
   // E - B(E) (pooled over the used exemplars; B: binomial 1 4 6 4 1 / 16, separable,
@@ -832,7 +852,7 @@ class Engine {
     const int cc = colourC_, C = S_.C;
     const Index3 n = S_.d;
     const std::size_t V = voxelCount();
-    constexpr float k[5] = {1 / 16.f, 4 / 16.f, 6 / 16.f, 4 / 16.f, 1 / 16.f};
+    const float* k = kBinomial5;
     auto wrap = [&](int c, int d) { return o_.periodic ? ((c % n[d]) + n[d]) % n[d] : std::clamp(c, 0, n[d] - 1); };
     for (int ch = 0; ch < cc; ++ch) {
       std::vector<float> blur(V), tmp(V);
@@ -852,28 +872,7 @@ class Engine {
         });
         std::swap(blur, tmp);
       }
-      std::vector<float> target;
-      for (int e = 0; e < static_cast<int>(distinct_.size()); ++e) {
-        bool used = false;
-        for (int a = 0; a < 3; ++a) used = used || exOf_[a] == e;
-        if (!used) continue;
-        const FloatImage& I = distinct_[e].level[level_].image;
-        const int W = I.width, H = I.height;
-        std::vector<float> bx(static_cast<std::size_t>(W) * H);
-        for (int y = 0; y < H; ++y)
-          for (int x = 0; x < W; ++x) {
-            float acc = 0;
-            for (int t = -2; t <= 2; ++t) acc += k[t + 2] * I.at(std::clamp(x + t, 0, W - 1), y, ch);
-            bx[static_cast<std::size_t>(y) * W + x] = acc;
-          }
-        for (int y = 0; y < H; ++y)
-          for (int x = 0; x < W; ++x) {
-            float acc = 0;
-            for (int t = -2; t <= 2; ++t) acc += k[t + 2] * bx[static_cast<std::size_t>(std::clamp(y + t, 0, H - 1)) * W + x];
-            target.push_back(I.at(x, y, ch) - acc);
-          }
-      }
-      std::sort(target.begin(), target.end());
+      const std::vector<float>& target = bandTarget(ch);
       // Sort keys: the band value's bits made order-preserving (upper 32 bits), then the
       // voxel index (lower 32): unique, so the ranks are deterministic.
       std::vector<std::uint64_t> keys;

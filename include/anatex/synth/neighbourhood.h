@@ -44,7 +44,11 @@ struct FloatImage {
 FloatImage toFloat(const Image2D& img);
 // Area (box) resampling so that the longer side is at most maxSide pixels (0: unchanged).
 FloatImage downsampleToMaxSide(const FloatImage& img, int maxSide);
-// Binomial [1 4 6 4 1]/16 blur (clamped edges) then 2x decimation; odd sizes round up.
+// The binomial kernel [1 4 6 4 1] / 16 of the Gaussian pyramid (Burt & Adelson 1983).
+inline constexpr float kBinomial5[5] = {1.f / 16, 4.f / 16, 6.f / 16, 4.f / 16, 1.f / 16};
+// Separable kBinomial5 blur along x then y, edges clamped; same size.
+FloatImage binomialBlur(const FloatImage& img);
+// binomialBlur then 2x decimation (the even pixels); odd sizes round up.
 FloatImage pyramidDown(const FloatImage& img);
 // Signed Euclidean distance (pixels) to the boundary of the binary mask (value > 127 is
 // inside): negative inside, positive outside (exact 2-D EDT, Felzenszwalb & Huttenlocher 2012).
