@@ -399,6 +399,7 @@ void run(SynthCli& a) {
   if (a.correlationMeasured) P["exemplar_correlation"] = a.exemplarCorrelation;
   P["iterations"] = o.iterations;
   P["band_transfer"] = o.bandTransfer;
+  P["bands"] = o.bands;
   P["taps"] = o.taps;
   P["step"] = o.step;
   P["r"] = o.r;
@@ -555,6 +556,7 @@ void registerSynth(CLI::App& app) {
   sub->add_flag("--band-transfer", a->o.bandTransfer,
                 "On finer levels, match the histogram of the solid's fine band (S - blur S) to the exemplar's "
                 "(Heeger-Bergen) before each histogram transfer; part of --schedule average");
+  sub->add_option("--bands", a->o.bands, "Bands of the band transfer (band b: taps 2^b apart)")->capture_default_str();
   sub->add_option("--feature-weight", a->o.featureWeight, "Weight of the feature channel")->capture_default_str();
   sub->add_option("--axes", a->axes, "Slice orientations constrained (letters of xyz)")->capture_default_str();
   sub->add_option("--coords", a->coords, "Guided mode: a folder written by `anatex coords`; the texture follows "

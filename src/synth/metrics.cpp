@@ -208,12 +208,16 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
                {"parity_ratio", even > 0 ? odd / even : 0.0},
                {"equal_fraction", cnt[0] + cnt[1] ? double(equal) / (cnt[0] + cnt[1]) : 0.0}};
     }
-    // The exemplars' own mean absolute difference along columns and rows.
+    // The exemplars' own mean absolute difference along columns and rows (pooled, and per
+    // prepared exemplar for the sharpness below).
     double ec = 0, er = 0;
     std::size_t nc = 0, nr = 0, eqPairs = 0;
-    for (const FloatImage& E : prepared) {
+    std::vector<double> colMean(prepared.size(), 0.0), rowMean(prepared.size(), 0.0);
+    for (std::size_t e = 0; e < prepared.size(); ++e) {
+      const FloatImage& E = prepared[e];
       // The exemplar as the solid's voxels hold it: rounded to 8 bits.
       auto q = [&](int x, int y, int c) { return std::round(E.at(x, y, c)); };
+      double ce = 0, re = 0;
       for (int y = 0; y < E.height; ++y)
         for (int x = 0; x < E.width; ++x) {
           double dc = 0, dr = 0;
@@ -221,13 +225,33 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
             if (x + 1 < E.width) dc += std::abs(q(x + 1, y, c) - q(x, y, c));
             if (y + 1 < E.height) dr += std::abs(q(x, y + 1, c) - q(x, y, c));
           }
-          ec += dc / C;
-          er += dr / C;
+          ce += dc / C;
+          re += dr / C;
           if (x + 1 < E.width) eqPairs += dc == 0;
           if (y + 1 < E.height) eqPairs += dr == 0;
         }
-      nc += static_cast<std::size_t>(E.width - 1) * E.height;
-      nr += static_cast<std::size_t>(E.width) * (E.height - 1);
+      const std::size_t ncE = static_cast<std::size_t>(E.width - 1) * E.height, nrE = static_cast<std::size_t>(E.width) * (E.height - 1);
+      colMean[e] = ncE ? ce / ncE : 0.0;
+      rowMean[e] = nrE ? re / nrE : 0.0;
+      ec += ce;
+      er += re;
+      nc += ncE;
+      nr += nrE;
+    }
+    // sharpness: each axis' mean difference over what the slice orientations that contain
+    // the axis imply (slice x: columns -> y, rows -> z; slice y: columns -> x, rows -> z;
+    // slice z: columns -> x, rows -> y). Below 1: blur; above 1: noise or seams.
+    {
+      const double expect[3] = {(colMean[exOf[1]] + colMean[exOf[2]]) / 2, (colMean[exOf[0]] + rowMean[exOf[2]]) / 2,
+                                (rowMean[exOf[0]] + rowMean[exOf[1]]) / 2};
+      double sumSharp = 0;
+      for (int d = 0; d < 3; ++d) {
+        const std::string ax(1, "xyz"[d]);
+        const double sh = expect[d] > 0 ? g[ax]["mean"].get<double>() / expect[d] : 0.0;
+        g[ax]["sharpness"] = sh;
+        sumSharp += sh;
+      }
+      g["sharpness_mean"] = sumSharp / 3;
     }
     g["exemplar_columns"] = nc ? ec / nc : 0.0;
     g["exemplar_rows"] = nr ? er / nr : 0.0;

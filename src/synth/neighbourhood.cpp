@@ -51,7 +51,8 @@ FloatImage downsampleToMaxSide(const FloatImage& img, int maxSide) {
   return out;
 }
 
-FloatImage binomialBlur(const FloatImage& img) {
+FloatImage binomialBlur(const FloatImage& img, int dilation) {
+  const int dl = std::max(1, dilation);
   const float* k = kBinomial5;
   int w = img.width, h = img.height, C = img.channels;
   FloatImage tmp(w, h, C), out(w, h, C);
@@ -59,14 +60,14 @@ FloatImage binomialBlur(const FloatImage& img) {
     for (int x = 0; x < w; ++x)
       for (int c = 0; c < C; ++c) {
         float s = 0;
-        for (int t = -2; t <= 2; ++t) s += k[t + 2] * img.at(std::clamp(x + t, 0, w - 1), y, c);
+        for (int t = -2; t <= 2; ++t) s += k[t + 2] * img.at(std::clamp(x + t * dl, 0, w - 1), y, c);
         tmp.at(x, y, c) = s;
       }
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
       for (int c = 0; c < C; ++c) {
         float s = 0;
-        for (int t = -2; t <= 2; ++t) s += k[t + 2] * tmp.at(x, std::clamp(y + t, 0, h - 1), c);
+        for (int t = -2; t <= 2; ++t) s += k[t + 2] * tmp.at(x, std::clamp(y + t * dl, 0, h - 1), c);
         out.at(x, y, c) = s;
       }
   return out;

@@ -62,6 +62,7 @@ void SynthOptions::validate() const {
   if (!(upsamplePenalty >= 0)) fail("--upsample-penalty must be >= 0 (got {})", upsamplePenalty);
   if (latticeJitter != LatticeJitter::None && step < 2) fail("--lattice-jitter needs --step of at least 2 (got {})", step);
   if (!(modeBandwidth > 0)) fail("--mode-bandwidth must be > 0 (got {})", modeBandwidth);
+  if (bands < 1 || bands > 4) fail("--bands must be 1-4 (got {})", bands);
   if (step < 1 || step > taps) fail("--step must be in 1..--taps (got {})", step);
   for (int size : d) {
     if (!periodic && ((taps / 2) % step != 0 || ((size >> (levels - 1)) - taps / 2) % step != 0))
@@ -826,16 +827,17 @@ class Engine {
   // Per-channel CDF transfer of the active voxels to the exemplar's distribution.
   // The sorted fine band E - B(E) of channel ch of the used exemplars at this level
   // (pooled), for bandTransfer; computed once per (level, channel).
-  const std::vector<float>& bandTarget(int ch) {
-    const int key = level_ * 8 + ch;
+  const std::vector<float>& bandTarget(int ch, int band) {
+    const int key = (level_ * 8 + ch) * 8 + band;
     if (auto it = bandTargets_.find(key); it != bandTargets_.end()) return it->second;
     std::vector<float>& target = bandTargets_[key];
     for (int e = 0; e < static_cast<int>(distinct_.size()); ++e) {
       bool used = false;
       for (int a = 0; a < 3; ++a) used = used || exOf_[a] == e;
       if (!used) continue;
-      const FloatImage& I = distinct_[e].level[level_].image;
-      const FloatImage B = binomialBlur(I);
+      FloatImage I = distinct_[e].level[level_].image;
+      for (int b = 0; b < band; ++b) I = binomialBlur(I, 1 << b);
+      const FloatImage B = binomialBlur(I, 1 << band);
       for (int y = 0; y < I.height; ++y)
         for (int x = 0; x < I.width; ++x) target.push_back(I.at(x, y, ch) - B.at(x, y, ch));
     }
@@ -843,69 +845,106 @@ class Engine {
     return target;
   }
 
-  // SynthOptions::bandTransfer (Heeger & Bergen 1995, one band): per colour channel, the
-  // fine band S - B(S) of the active voxels gets the histogram of the exemplar levels'
-  // E - B(E) (pooled over the used exemplars; B: binomial 1 4 6 4 1 / 16, separable,
-  // wrapped when periodic, clamped otherwise) and is added back to B(S). Ranks are
-  // unique (ties broken by voxel index), so the result does not depend on threads.
+  // The active voxels of `band` given the histogram of the sorted `target`; the change
+  // (matched - band) is added to `delta`. Each value's rank is read from a histogram of kBins bins over [-256, 256] (a band of
+  // 8-bit values lies inside it), interpolated linearly within its bin (monotone), and
+  // mapped to the target's quantile at that rank. The counts are integers summed over
+  // fixed chunks, so the result does not depend on the thread count.
+  void matchBand(const std::vector<float>& band, const std::vector<float>& target, std::vector<float>& delta) {
+    constexpr int kBins = 16384;
+    constexpr double kLo = -256.0, kScale = kBins / 512.0;
+    const std::size_t V = band.size();
+    if (target.empty() || V == 0) return;
+    auto pos = [&](float x) { return std::clamp((x - kLo) * kScale, 0.0, kBins - 1e-9); };
+    const std::size_t chunks = std::min<std::size_t>(16, (V + 65535) / 65536);
+    std::vector<std::vector<std::uint32_t>> partial(chunks, std::vector<std::uint32_t>(kBins, 0));
+    parallelForDynamic(static_cast<std::int64_t>(chunks), 1, [&](std::int64_t c) {
+      std::vector<std::uint32_t>& h = partial[c];
+      for (std::size_t v = V * c / chunks, end = V * (c + 1) / chunks; v < end; ++v)
+        if (S_.active.empty() || S_.active[v]) ++h[static_cast<int>(pos(band[v]))];
+    });
+    std::vector<double> hist(kBins, 0.0), cum(kBins + 1, 0.0);
+    for (const auto& h : partial)
+      for (int b = 0; b < kBins; ++b) hist[b] += h[b];
+    for (int b = 0; b < kBins; ++b) cum[b + 1] = cum[b] + hist[b];
+    const double total = cum[kBins];
+    if (total <= 0) return;
+    const double T = static_cast<double>(target.size());
+    parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) {
+      if (!S_.active.empty() && !S_.active[v]) return;
+      const double p = pos(band[v]);
+      const int b = static_cast<int>(p);
+      const double rank = (cum[b] + (p - b) * hist[b]) / total;
+      const double t = std::clamp(rank * T - 0.5, 0.0, T - 1);
+      const std::size_t i0 = static_cast<std::size_t>(t), i1 = std::min<std::size_t>(i0 + 1, target.size() - 1);
+      const double fr = t - i0;
+      delta[v] += static_cast<float>(target[i0] * (1 - fr) + target[i1] * fr) - band[v];
+    });
+  }
+
+  // SynthOptions::bandTransfer (Heeger & Bergen 1995, per slice orientation): per colour
+  // channel and constrained axis a, the solid's undecimated bands in the planes normal to
+  // a (g_0 = S, g_{b+1} = B_a(g_b) with taps 2^b apart, band b = g_b - g_{b+1}; B_a: the
+  // binomial 1 4 6 4 1 / 16 along the two in-plane axes, wrapped when periodic, clamped
+  // otherwise) are matched to the histograms of the same bands of the exemplar level
+  // (pooled over the used exemplars), and S gets the mean over the axes of the changes.
   void bandTransfer() {
     const int cc = colourC_, C = S_.C;
     const Index3 n = S_.d;
     const std::size_t V = voxelCount();
     const float* k = kBinomial5;
+    const int NB = std::max(1, o_.bands);
     auto wrap = [&](int c, int d) { return o_.periodic ? ((c % n[d]) + n[d]) % n[d] : std::clamp(c, 0, n[d] - 1); };
-    for (int ch = 0; ch < cc; ++ch) {
-      std::vector<float> blur(V), tmp(V);
-      parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) { blur[v] = S_.val[v * C + ch]; });
-      for (int d = 0; d < 3; ++d) {
-        parallelFor(static_cast<std::int64_t>(n[1]) * n[2], [&](std::int64_t row) {
-          const int y = static_cast<int>(row % n[1]), z = static_cast<int>(row / n[1]);
+    // One pass of the binomial along axis d, taps dl apart (rows of x are contiguous).
+    auto pass = [&](const std::vector<float>& src, std::vector<float>& dst, int d, int dl) {
+      parallelFor(static_cast<std::int64_t>(n[1]) * n[2], [&](std::int64_t row) {
+        const int y = static_cast<int>(row % n[1]), z = static_cast<int>(row / n[1]);
+        float* o = dst.data() + lin(0, y, z);
+        if (d == 0) {
+          const float* r = src.data() + lin(0, y, z);
           for (int x = 0; x < n[0]; ++x) {
             float acc = 0;
-            for (int t = -2; t <= 2; ++t) {
-              int q[3] = {x, y, z};
-              q[d] = wrap(q[d] + t, d);
-              acc += k[t + 2] * blur[lin(q[0], q[1], q[2])];
+            if (x >= 2 * dl && x + 2 * dl < n[0]) {
+              for (int t = -2; t <= 2; ++t) acc += k[t + 2] * r[x + t * dl];
+            } else {
+              for (int t = -2; t <= 2; ++t) acc += k[t + 2] * r[wrap(x + t * dl, 0)];
             }
-            tmp[lin(x, y, z)] = acc;
+            o[x] = acc;
           }
-        });
-        std::swap(blur, tmp);
+        } else {
+          const float* r[5];
+          for (int t = -2; t <= 2; ++t)
+            r[t + 2] = src.data() + (d == 1 ? lin(0, wrap(y + t * dl, 1), z) : lin(0, y, wrap(z + t * dl, 2)));
+          for (int x = 0; x < n[0]; ++x)
+            o[x] = k[0] * r[0][x] + k[1] * r[1][x] + k[2] * r[2][x] + k[3] * r[3][x] + k[4] * r[4][x];
+        }
+      });
+    };
+    std::vector<float> g(V), cur(V), next(V), tmp(V), delta(V);
+    for (int ch = 0; ch < cc; ++ch) {
+      parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) {
+        g[v] = S_.val[v * C + ch];
+        delta[v] = 0;
+      });
+      int axes = 0;
+      for (int ax = 0; ax < 3; ++ax) {
+        if (exOf_[ax] < 0) continue;
+        ++axes;
+        // The two in-plane axes of the slices normal to ax.
+        const int d0 = ax == 0 ? 1 : 0, d1 = ax == 2 ? 1 : 2;
+        cur = g;
+        for (int bnd = 0; bnd < NB; ++bnd) {
+          pass(cur, tmp, d0, 1 << bnd);
+          pass(tmp, next, d1, 1 << bnd);
+          parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) { cur[v] -= next[v]; });  // band bnd
+          matchBand(cur, bandTarget(ch, bnd), delta);
+          std::swap(cur, next);
+        }
       }
-      const std::vector<float>& target = bandTarget(ch);
-      // Sort keys: the band value's bits made order-preserving (upper 32 bits), then the
-      // voxel index (lower 32): unique, so the ranks are deterministic.
-      std::vector<std::uint64_t> keys;
-      keys.reserve(V);
-      for (std::size_t v = 0; v < V; ++v) {
-        if (!S_.active.empty() && !S_.active[v]) continue;
-        const float b = S_.val[v * C + ch] - blur[v];
-        std::uint32_t u;
-        std::memcpy(&u, &b, sizeof u);
-        u = (u & 0x80000000u) ? ~u : (u | 0x80000000u);
-        keys.push_back((static_cast<std::uint64_t>(u) << 32) | static_cast<std::uint32_t>(v));
-      }
-      if (keys.empty() || target.empty()) continue;
-      {  // sort: chunks in parallel, then merged (the keys are unique: one order)
-        const std::size_t K = keys.size(), P = std::max<std::size_t>(1, std::min<std::size_t>(threadCount(), K / 65536 + 1));
-        std::vector<std::size_t> cut(P + 1);
-        for (std::size_t i = 0; i <= P; ++i) cut[i] = K * i / P;
-        parallelForDynamic(static_cast<std::int64_t>(P), 1, [&](std::int64_t i) {
-          std::sort(keys.begin() + static_cast<std::ptrdiff_t>(cut[i]), keys.begin() + static_cast<std::ptrdiff_t>(cut[i + 1]));
-        });
-        for (std::size_t w = 1; w < P; w *= 2)
-          for (std::size_t i = 0; i + w < P; i += 2 * w)
-            std::inplace_merge(keys.begin() + static_cast<std::ptrdiff_t>(cut[i]),
-                               keys.begin() + static_cast<std::ptrdiff_t>(cut[i + w]),
-                               keys.begin() + static_cast<std::ptrdiff_t>(cut[std::min(i + 2 * w, P)]));
-      }
-      const double M = static_cast<double>(keys.size()), T = static_cast<double>(target.size());
-      parallelFor(static_cast<std::int64_t>(keys.size()), [&](std::int64_t r) {
-        const double t = std::clamp((r + 0.5) / M * T - 0.5, 0.0, T - 1);
-        const std::size_t i0 = static_cast<std::size_t>(t), i1 = std::min<std::size_t>(i0 + 1, target.size() - 1);
-        const double fr = t - i0;
-        const std::size_t v = static_cast<std::uint32_t>(keys[r]);
-        S_.val[v * C + ch] = blur[v] + static_cast<float>(target[i0] * (1 - fr) + target[i1] * fr);
+      if (axes == 0) continue;
+      const float inv = 1.0f / static_cast<float>(axes);
+      parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) {
+        if (S_.active.empty() || S_.active[v]) S_.val[v * C + ch] = g[v] + delta[v] * inv;
       });
     }
   }

@@ -64,6 +64,22 @@ TEST(SynthMetrics, StackedExemplarHasZeroEnergyInItsOwnPlane) {
   EXPECT_LT(m["gradient"]["x"]["equal_fraction"].get<double>(), 0.2);
   EXPECT_NEAR(m["gradient"]["x"]["mean"].get<double>(), m["gradient"]["exemplar_columns"].get<double>(),
               0.15 * m["gradient"]["exemplar_columns"].get<double>());
+  // sharpness: x differences are the exemplar's column differences (ratio about 1), z has none.
+  EXPECT_NEAR(m["gradient"]["x"]["sharpness"].get<double>(), 1.0, 0.15);
+  EXPECT_DOUBLE_EQ(m["gradient"]["z"]["sharpness"].get<double>(), 0.0);
+  // The same stack blurred in its plane (3 x 3 box) loses fine contrast: sharpness falls.
+  Volume<std::uint8_t> blurred = v;
+  for (int z = 0; z < D; ++z)
+    for (int y = 1; y < H - 1; ++y)
+      for (int x = 1; x < W - 1; ++x) {
+        int acc = 0;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) acc += v.at(x + dx, y + dy, z);
+        blurred.at(x, y, z) = static_cast<std::uint8_t>((acc + 4) / 9);
+      }
+  nlohmann::json mb = computeMetrics(toSamples(blurred), {&ex, &ex, &ex}, o, &mask);
+  for (const char* a : {"x", "y"})
+    EXPECT_LT(mb["gradient"][a]["sharpness"].get<double>(), 0.75 * m["gradient"][a]["sharpness"].get<double>()) << a;
 }
 
 // A solid of 4 x 4 x 4 blocks of constant value (plus a little noise), the blocks starting
@@ -107,6 +123,7 @@ TEST(SynthMetrics, ConstantSolidScoresBadlyOnCompletenessAndSpectrum) {
   EXPECT_GT(m["spectrum"]["1"]["axes"].get<double>(), 0.9);  // no covariance at all
   EXPECT_NEAR(m["histogram"]["std_deviation_pct"][0].get<double>(), -100.0, 1e-6);
   EXPECT_LT(m["coverage"]["1"]["fraction_used"].get<double>(), 0.5);
+  EXPECT_DOUBLE_EQ(m["gradient"]["sharpness_mean"].get<double>(), 0.0);
 }
 
 TEST(SynthMetrics, ValidatesInput) {

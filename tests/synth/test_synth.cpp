@@ -762,7 +762,8 @@ TEST(SynthEngine, ExemplarCorrelationOfKnownImages) {
 // The band transfer (SynthOptions::bandTransfer) on the average schedule's finer levels:
 // without it the average keeps the blur of the interpolated start (docs/synthesis.md,
 // "Round 4": gravel 64^3, 3 levels, spectrum axes s1 0.71 without, 0.30 with), with it
-// the finer level sharpens; deterministic across thread counts, histogram kept.
+// the finer level sharpens (the spectrum, and the slices' fine contrast against the
+// exemplar's, gradient.sharpness_mean); deterministic across thread counts, histogram kept.
 TEST(SynthEngine, BandTransferSharpensTheFinerLevelsOfTheAverage) {
   const std::optional<Exemplar> gravel = sharedExemplar("gravel");
   if (!gravel) GTEST_SKIP() << "exemplar not found: ../shared/data/exemplars/gravel.png";
@@ -778,11 +779,14 @@ TEST(SynthEngine, BandTransferSharpensTheFinerLevelsOfTheAverage) {
   auto [a, b] = atOneAndTwoThreads(ex, band);
   EXPECT_TRUE(a.gray.data == b.gray.data);
   const MetricsOptions mo = quickMetrics();
-  auto spectrum = [&](const SynthResult& r) {
-    return computeMetrics(toSamples(r.gray), {&ex.image, &ex.image, &ex.image}, mo)["spectrum"]["1"]["axes"].get<double>();
-  };
-  const double sBand = spectrum(a), sPlain = spectrum(synthesize(ex, plain));
-  std::printf("spectrum axes s1: band transfer %.3f, without %.3f\n", sBand, sPlain);
+  auto figures = [&](const SynthResult& r) { return computeMetrics(toSamples(r.gray), {&ex.image, &ex.image, &ex.image}, mo); };
+  const nlohmann::json mBand = figures(a), mPlain = figures(synthesize(ex, plain));
+  const double sBand = mBand["spectrum"]["1"]["axes"].get<double>(), sPlain = mPlain["spectrum"]["1"]["axes"].get<double>();
+  // sharpness: the slices' fine contrast over the exemplar's (1: as sharp; below: blur)
+  const double hBand = mBand["gradient"]["sharpness_mean"].get<double>(), hPlain = mPlain["gradient"]["sharpness_mean"].get<double>();
+  std::printf("spectrum axes s1: band transfer %.3f, without %.3f; sharpness %.3f, without %.3f\n", sBand, sPlain, hBand, hPlain);
   EXPECT_LT(sBand, 0.7 * sPlain);
+  EXPECT_GT(hBand, 0.85);
+  EXPECT_LT(std::abs(hBand - 1.0), std::abs(hPlain - 1.0));
   expectExemplarHistogram(a, ex, band.exemplarSize);
 }

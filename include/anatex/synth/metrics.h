@@ -25,7 +25,9 @@
 //    equal_fraction: the share of neighbouring voxel pairs with identical values (slices
 //    that copy each other along an axis show as streaks, and raise it above the
 //    exemplars' own exemplar_equal_fraction). Also the exemplars' own mean difference
-//    along columns and rows.
+//    along columns and rows, and sharpness: per axis, the mean difference over the
+//    exemplar figure that the two slice orientations containing the axis imply (1 = the
+//    exemplar's fine contrast; below 1 blur, above 1 noise or seams), and their mean.
 //  * axis_aligned_edges: among the strong edges (Sobel magnitude of the channel mean at
 //    least the exemplars' 80th percentile) of every axis slice, the fraction whose
 //    direction lies within 11.25 degrees of a slice axis (per slice axis and pooled), the

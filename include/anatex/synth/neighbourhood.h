@@ -46,8 +46,9 @@ FloatImage toFloat(const Image2D& img);
 FloatImage downsampleToMaxSide(const FloatImage& img, int maxSide);
 // The binomial kernel [1 4 6 4 1] / 16 of the Gaussian pyramid (Burt & Adelson 1983).
 inline constexpr float kBinomial5[5] = {1.f / 16, 4.f / 16, 6.f / 16, 4.f / 16, 1.f / 16};
-// Separable kBinomial5 blur along x then y, edges clamped; same size.
-FloatImage binomialBlur(const FloatImage& img);
+// Separable kBinomial5 blur along x then y, edges clamped; same size. `dilation` spaces
+// the taps (a trous: taps at -2d..2d), for the undecimated bands of the band transfer.
+FloatImage binomialBlur(const FloatImage& img, int dilation = 1);
 // binomialBlur then 2x decimation (the even pixels); odd sizes round up.
 FloatImage pyramidDown(const FloatImage& img);
 // Signed Euclidean distance (pixels) to the boundary of the binary mask (value > 127 is

@@ -239,14 +239,19 @@ struct SynthOptions {
   int histogramBins = 16;              // colour histogram bins per channel
   bool histogramTransfer = true;       // --no-histogram-transfer turns off step 3
   // --band-transfer: on finer levels (level > 0), before each histogram transfer, the
-  // solid's fine band S - B(S) is matched, per colour channel, to the histogram of the
-  // exemplar level's fine band E - B(E) (B: the binomial 1 4 6 4 1 / 16 along x, y and z
-  // for the solid, along x and y for the exemplar), and added back to B(S): a band-pass
-  // histogram match in the manner of Heeger and Bergen 1995. The average solver blurs the
-  // fine detail on which the orientations disagree; this restores its contrast, so that
-  // a finer level sharpens instead of keeping the blur of its interpolated start
-  // (docs/synthesis.md, "Round 4"). Used by useAverageSchedule; off by default.
+  // solid's fine bands are matched, per colour channel, to the histograms of the same
+  // bands of the exemplar level, and added back: a band-pass histogram match in the
+  // manner of Heeger and Bergen 1995, done per slice orientation. For each constrained
+  // axis a, the bands are taken in the planes normal to a, undecimated (g_0 = S,
+  // g_{b+1} = B_a(g_b), band b = g_b - g_{b+1}; B_a: the binomial 1 4 6 4 1 / 16 along the
+  // two in-plane axes, taps 2^b apart), exactly as the exemplar's bands are taken in its
+  // plane; the solid gets the mean over the axes of the changes. The average solver
+  // blurs the fine detail on which the orientations disagree; this restores its
+  // contrast, so that a finer level sharpens instead of keeping the blur of its
+  // interpolated start (docs/synthesis.md, "Round 4" and "Round 5"). Used by
+  // useAverageSchedule; off by default.
   bool bandTransfer = false;
+  int bands = 2;  // --bands: the band transfer's bands, 1-4 (band b: binomial taps 2^b apart)
   double featureWeight = 1.0;          // --feature-weight: weight of the signed-distance
                                        //   channel (its values are distance * 255 / taps * w)
   std::array<bool, 3> axes = {true, true, true};  // --axes: slice orientations constrained
