@@ -846,10 +846,11 @@ class Engine {
   }
 
   // The active voxels of `band` given the histogram of the sorted `target`; the change
-  // (matched - band) is added to `delta`. Each value's rank is read from a histogram of kBins bins over [-256, 256] (a band of
-  // 8-bit values lies inside it), interpolated linearly within its bin (monotone), and
-  // mapped to the target's quantile at that rank. The counts are integers summed over
-  // fixed chunks, so the result does not depend on the thread count.
+  // (matched - band) is added to `delta`. Each value's rank is read from a histogram of
+  // kBins bins over [-256, 256] (a band of 8-bit values lies inside it), interpolated
+  // linearly within its bin (monotone), and mapped to the target's quantile at that rank.
+  // The counts are integers summed over fixed chunks, so the result does not depend on
+  // the thread count.
   void matchBand(const std::vector<float>& band, const std::vector<float>& target, std::vector<float>& delta) {
     constexpr int kBins = 16384;
     constexpr double kLo = -256.0, kScale = kBins / 512.0;
