@@ -763,7 +763,8 @@ TEST(SynthEngine, ExemplarCorrelationOfKnownImages) {
 // without it the average keeps the blur of the interpolated start (docs/synthesis.md,
 // "Round 4": gravel 64^3, 3 levels, spectrum axes s1 0.71 without, 0.30 with), with it
 // the finer level sharpens (the spectrum, and the slices' fine contrast against the
-// exemplar's, gradient.sharpness_mean); deterministic across thread counts, histogram kept.
+// exemplar's, gradient.sharpness_mean); deterministic across thread counts, periodic and
+// bounded, histogram kept.
 TEST(SynthEngine, BandTransferSharpensTheFinerLevelsOfTheAverage) {
   const std::optional<Exemplar> gravel = sharedExemplar("gravel");
   if (!gravel) GTEST_SKIP() << "exemplar not found: ../shared/data/exemplars/gravel.png";
@@ -789,4 +790,11 @@ TEST(SynthEngine, BandTransferSharpensTheFinerLevelsOfTheAverage) {
   EXPECT_GT(hBand, 0.85);
   EXPECT_LT(std::abs(hBand - 1.0), std::abs(hPlain - 1.0));
   expectExemplarHistogram(a, ex, band.exemplarSize);
+  // Bounded (the bands' blur clamped at the border instead of wrapped): deterministic too.
+  SynthOptions bounded = band;
+  bounded.periodic = false;
+  auto [c, d] = atOneAndTwoThreads(ex, bounded);
+  EXPECT_TRUE(c.gray.data == d.gray.data);
+  EXPECT_FALSE(c.gray.data == a.gray.data);
+  expectExemplarHistogram(c, ex, bounded.exemplarSize);
 }
