@@ -5,6 +5,8 @@
 // exemplar per region of the coordinates (synth/material.h: a region atlas switched by
 // the transition field, paper section 5.3) and reports each region's fidelity.
 #include <algorithm>
+#include <array>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <optional>
@@ -381,6 +383,31 @@ void run(SynthCli& a) {
   }
   applySchedule(a, use);  // auto looks at the exemplars
   o.validate();
+  // Exemplars that contradict each other along a solid axis (synth::axisConsistency):
+  // warned about (even with --quiet: the solid cannot look like them), recorded below.
+  std::array<double, 3> consistency{1, 1, 1};
+  {
+    std::array<Image2D, 3> prepared;
+    std::array<const Image2D*, 3> ptr{nullptr, nullptr, nullptr};
+    for (int i = 0; i < 3; ++i)
+      if (use[i]) {
+        const int same = i > 0 && use[i] == use[i - 1] ? i - 1 : i > 1 && use[i] == use[0] ? 0 : -1;
+        if (same >= 0) {
+          ptr[i] = ptr[same];
+          continue;
+        }
+        prepared[i] = synth::preparedExemplar(use[i]->image, o.exemplarSize);
+        ptr[i] = &prepared[i];
+      }
+    consistency = synth::axisConsistency(ptr);
+    for (int d = 0; d < 3; ++d)
+      if (consistency[d] > synth::kInconsistentAxis)
+        std::fprintf(stderr,
+                     "anatex synth: warning: along %c the exemplars disagree (%.1fx the neighbour contrast of the "
+                     "other), so no solid can match both slice orientations there; give per-direction exemplars "
+                     "(--exemplar-x/-y/-z) or constrain fewer orientations (--axes, e.g. xy for a brick wall)\n",
+                     "xyz"[d], consistency[d]);
+  }
 
   OutputDir out(a.common.out);
   Report report("synth");
@@ -397,6 +424,7 @@ void run(SynthCli& a) {
   P["schedule"] = a.scheduleRun;  // as run; schedule_requested: the flag
   P["schedule_requested"] = a.schedule;
   if (a.correlationMeasured) P["exemplar_correlation"] = a.exemplarCorrelation;
+  P["axis_consistency"] = {{"x", consistency[0]}, {"y", consistency[1]}, {"z", consistency[2]}};
   P["iterations"] = o.iterations;
   P["band_transfer"] = o.bandTransfer;
   P["bands"] = o.bands;

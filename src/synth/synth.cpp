@@ -1900,6 +1900,35 @@ int averageScheduleLevels(const std::array<const Image2D*, 3>& prepared, int tap
   return worst < kOneLevelCorrelation ? 1 : 3;
 }
 
+std::array<double, 3> axisConsistency(const std::array<const Image2D*, 3>& prepared) {
+  // mean |l(p + 1) - l(p)| of the luminance along columns (dir 0: x) or rows (dir 1: y)
+  auto meanDiff = [](const Image2D& img, int dir) {
+    const int W = img.width, H = img.height, cc = img.channels >= 3 ? 3 : 1;
+    auto lum = [&](int x, int y) {
+      double s = 0;
+      for (int c = 0; c < cc; ++c) s += img.at(x, y, c);
+      return s / cc;
+    };
+    double sum = 0;
+    std::size_t n = 0;
+    for (int y = 0; y + (dir == 1) < H; ++y)
+      for (int x = 0; x + (dir == 0) < W; ++x, ++n) sum += std::abs(lum(x + (dir == 0), y + (dir == 1)) - lum(x, y));
+    return n ? sum / n : 0.0;
+  };
+  // the two (orientation, image direction) pairs that see each solid axis
+  constexpr int seen[3][2][2] = {{{1, 0}, {2, 0}}, {{0, 0}, {2, 1}}, {{0, 1}, {1, 1}}};
+  std::array<double, 3> ratio{1, 1, 1};
+  for (int d = 0; d < 3; ++d) {
+    const Image2D* A = prepared[seen[d][0][0]];
+    const Image2D* B = prepared[seen[d][1][0]];
+    if (!A || !B) continue;
+    const double a = meanDiff(*A, seen[d][0][1]), b = meanDiff(*B, seen[d][1][1]);
+    if (a <= 0 || b <= 0) ratio[d] = a == b ? 1.0 : std::numeric_limits<double>::infinity();
+    else ratio[d] = std::max(a, b) / std::min(a, b);
+  }
+  return ratio;
+}
+
 SynthResult synthesize(const std::array<const Exemplar*, 3>& exemplars, const SynthOptions& options,
                        const Guidance& guidance, const Progress& progress) {
   Engine e(exemplars, options, guidance, progress);

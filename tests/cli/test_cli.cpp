@@ -26,6 +26,7 @@
 #include "anatex/io/png_io.h"
 #include "anatex/medial/mrep_io.h"
 #include "anatex/synth/exemplars.h"
+#include "anatex/synth/synth.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -808,6 +809,32 @@ TEST_F(Cli, SynthExemplarSheetIsAGuidedModeFlag) {
 // the exemplar's correlation asks for, and records it; a flag given with it keeps its
 // value; `auto`, the default, is the average unless an engine flag is given; a bad value,
 // or the guided mode, is refused naming the flag and leaves the output folder as it was.
+// The stripes' luminance varies across rows only: with one exemplar on all three
+// orientations, solid axis y needs the rows' contrast (z slices) and the columns' (x
+// slices) at once. `anatex synth` says so on stderr (even with --quiet), records
+// synth::axisConsistency in the report and still writes the solid; per-direction
+// exemplars that agree (x and y slices only: the stripes' rows are z on both) give no
+// warning.
+TEST_F(Cli, SynthWarnsWhenTheExemplarsContradictAlongAnAxis) {
+  writeGuidedExemplars(dir_);
+  Result r = anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--periodic", "--levels", "1",
+                     "--iterations", "1", "--exemplar-size", "0", "--out", "all", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  EXPECT_NE(r.err.find("warning: along y"), std::string::npos) << r.describe();
+  EXPECT_NE(r.err.find("--axes"), std::string::npos) << r.describe();
+  EXPECT_EQ(lines(r.err).size(), 1u) << r.describe();
+  json c = readReport(dir_ / "all" / "report.json")["parameters"]["axis_consistency"];
+  EXPECT_GT(c.value("y", 0.0), anatex::synth::kInconsistentAxis);
+  EXPECT_DOUBLE_EQ(c.value("x", 0.0), 1.0);
+  EXPECT_TRUE(fs::exists(dir_ / "all" / "solid.nii.gz"));
+  r = anatex({"synth", "--exemplar-x", "stripes.png", "--exemplar-y", "stripes.png", "--axes", "xy", "--size", "16",
+              "--periodic", "--levels", "1", "--iterations", "1", "--exemplar-size", "0", "--out", "xy", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  EXPECT_EQ(r.err, "") << r.describe();
+  c = readReport(dir_ / "xy" / "report.json")["parameters"]["axis_consistency"];
+  for (const char* ax : {"x", "y", "z"}) EXPECT_DOUBLE_EQ(c.value(ax, 0.0), 1.0) << ax;
+}
+
 TEST_F(Cli, SynthScheduleSetsTheAverage) {
   writeGuidedExemplars(dir_);
   // White noise has no structure beyond a pixel (one level); stripes 4 px apart correlate

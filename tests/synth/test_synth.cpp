@@ -759,6 +759,39 @@ TEST(SynthEngine, ExemplarCorrelationOfKnownImages) {
   EXPECT_THROW(exemplarCorrelation(flat, 0), anatex::Error);
 }
 
+// axisConsistency on analytic images: l = 128 + 30 sin(2 pi x / 16) + 90 sin(2 pi y / 4)
+// varies about twelve times faster along rows (y) than along columns (x). With it on all
+// three orientations, solid axis y is seen along the x slices' columns and the z slices'
+// rows: the ratio is the analytic mean |difference| along y over that along x, and axes x
+// and z are seen along the same image direction twice (ratio 1). With the image
+// transposed on z the contradiction moves to axis x (columns of the y and z slices); with
+// z free, or an image equal to its own transpose, there is none.
+TEST(SynthEngine, AxisConsistencyOfKnownImages) {
+  Image2D aniso(64, 64, 1), transposed(64, 64, 1), symmetric(64, 64, 1);
+  auto l = [](int x, int y) { return 128 + 30 * std::sin(2 * M_PI * x / 16) + 90 * std::sin(2 * M_PI * y / 4); };
+  double dx = 0, dy = 0;
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) {
+      aniso.at(x, y, 0) = static_cast<std::uint8_t>(std::lround(l(x, y)));
+      transposed.at(y, x, 0) = aniso.at(x, y, 0);
+      symmetric.at(x, y, 0) = static_cast<std::uint8_t>(std::lround(128 + 60 * std::sin(2 * M_PI * x / 8) * std::sin(2 * M_PI * y / 8)));
+      if (x + 1 < 64) dx += std::abs(l(x + 1, y) - l(x, y)) / (63.0 * 64);
+      if (y + 1 < 64) dy += std::abs(l(x, y + 1) - l(x, y)) / (63.0 * 64);
+    }
+  auto c = axisConsistency({&aniso, &aniso, &aniso});
+  EXPECT_DOUBLE_EQ(c[0], 1.0);
+  EXPECT_NEAR(c[1], dy / dx, 0.05 * dy / dx);
+  EXPECT_GT(c[1], kInconsistentAxis);
+  EXPECT_DOUBLE_EQ(c[2], 1.0);
+  const auto moved = axisConsistency({&aniso, &aniso, &transposed});
+  EXPECT_NEAR(moved[0], c[1], 1e-9);
+  EXPECT_DOUBLE_EQ(moved[1], 1.0);
+  EXPECT_DOUBLE_EQ(moved[2], 1.0);
+  for (auto cc : {axisConsistency({&aniso, &aniso, nullptr}), axisConsistency({&symmetric, &symmetric, &symmetric}),
+                  axisConsistency({&aniso, nullptr, nullptr})})
+    for (int d = 0; d < 3; ++d) EXPECT_NEAR(cc[d], 1.0, 1e-9) << "axis " << d;
+}
+
 // The band transfer (SynthOptions::bandTransfer) on the average schedule's finer levels:
 // without it the average keeps the blur of the interpolated start (docs/synthesis.md,
 // "Round 4": gravel 64^3, 3 levels, spectrum axes s1 0.71 without, 0.30 with), with it

@@ -294,6 +294,23 @@ constexpr double kOneLevelCorrelation = 0.2;
 // largest of their correlations.
 int averageScheduleLevels(const std::array<const Image2D*, 3>& prepared, int taps, double* correlation = nullptr);
 
+// Whether the slice orientations' exemplars agree along each solid axis. Every solid
+// axis lies in two slice orientations (x: the columns of the y and z slices; y: the
+// columns of the x slices and the rows of the z slices; z: the rows of the x and y
+// slices), and a solid can show both only where their exemplars vary alike along it: no
+// solid shows a brick wall on all three orientations, since along y the x slices ask for
+// the bricks' short side and the z slices for their long one. Per axis seen by two
+// exemplars: the ratio (>= 1) of their mean absolute luminance differences between
+// neighbouring pixels along the directions that map to the axis; 1 for an axis seen by
+// fewer than two. `prepared`: preparedExemplar images of the x, y, z slice orientations,
+// null where the orientation is not constrained. At 128 px with one exemplar on all
+// three orientations: brick 2.4 on y, ihc 1.2, gravel and grass 1.0 (docs/synthesis.md, "Brick").
+std::array<double, 3> axisConsistency(const std::array<const Image2D*, 3>& prepared);
+
+// axisConsistency above this: the exemplars contradict each other along that axis
+// (`anatex synth` warns and suggests per-direction exemplars or fewer --axes).
+constexpr double kInconsistentAxis = 1.5;
+
 // Energy record of one search: mean over centres and axes of the RMS per-tap distance
 // sqrt(||s - e||^2 / (N^2 C)) (8-bit units, all channels incl. the feature) between each
 // slice neighbourhood of the current solid and its match. Each level of K iterations has
