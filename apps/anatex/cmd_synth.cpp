@@ -10,6 +10,8 @@
 #include <cmath>
 #include <filesystem>
 #include <optional>
+#include <utility>
+#include <vector>
 #include <string>
 
 #include "anatex/core/error.h"
@@ -612,6 +614,25 @@ void registerSynth(CLI::App& app) {
                   "other flags) or auto: average, unless an engine flag (--solver, --levels, --iterations, --r, "
                   "--ann-levels, --start-falloff-iterations, --feature) is given")
       ->capture_default_str();
+  // --help sections: what most runs need first, the engine's knobs, the guided mode, and
+  // the variants measured and not made default (docs/synthesis.md records each one).
+  const std::pair<const char*, std::vector<const char*>> groups[] = {
+      {"Exemplars and solid",
+       {"--exemplar", "--exemplar-x", "--exemplar-y", "--exemplar-z", "--feature", "--size", "--periodic", "--axes",
+        "--schedule"}},
+      {"Engine (docs/synthesis.md)",
+       {"--levels", "--iterations", "--taps", "--step", "--r", "--exemplar-size", "--pca-variance", "--pca-max-dims",
+        "--search", "--ann-levels", "--ann-eps", "--coherence-k", "--random-candidates", "--solver", "--patch-falloff",
+        "--start-falloff", "--start-falloff-iterations", "--no-balance-axes", "--colour-histogram",
+        "--index-histogram", "--no-histogram-transfer", "--band-transfer", "--bands", "--feature-weight"}},
+      {"Guided mode (--coords)",
+       {"--coords", "--exemplar-across", "--exemplar-sheet", "--material", "--orient", "--init", "--model-scale",
+        "--no-colour-transfer", "--across-weight"}},
+      {"Variants measured, not default (docs/synthesis.md)",
+       {"--final-blend", "--final-blend-where", "--final-blend-cap", "--upsample-penalty", "--upsample-average",
+        "--lattice-jitter", "--mode-steps", "--mode-bandwidth"}}};
+  for (const auto& [name, flags] : groups)
+    for (const char* f : flags) sub->get_option(f)->group(name);
   a->app = sub;
   sub->callback([a] { run(*a); });
 }
