@@ -584,8 +584,9 @@ void registerSynth(CLI::App& app) {
       ->capture_default_str();
   sub->add_flag("--no-histogram-transfer", a->noHistogramTransfer, "No CDF histogram transfer per iteration");
   sub->add_flag("--band-transfer", a->o.bandTransfer,
-                "On finer levels, match the histogram of the solid's fine band (S - blur S) to the exemplar's "
-                "(Heeger-Bergen) before each histogram transfer; part of --schedule average");
+                "Match the histograms of the solid's fine bands (S - blur S, per slice orientation) to the "
+                "exemplar's (Heeger-Bergen) before the histogram transfer: every iteration of the finer levels, "
+                "the second-to-last of the coarsest; part of --schedule average");
   sub->add_option("--bands", a->o.bands, "Bands of the band transfer (band b: taps 2^b apart)")->capture_default_str();
   sub->add_option("--feature-weight", a->o.featureWeight, "Weight of the feature channel")->capture_default_str();
   sub->add_option("--axes", a->axes, "Slice orientations constrained (letters of xyz)")->capture_default_str();

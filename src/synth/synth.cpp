@@ -921,19 +921,17 @@ class Engine {
         }
       });
     };
-    std::vector<float> g(V), cur(V), next(V), tmp(V), delta(V);
+    // Four solid-sized buffers (the channel's values stay in S_.val until the end).
+    std::vector<float> cur(V), next(V), tmp(V), delta(V);
     for (int ch = 0; ch < cc; ++ch) {
-      parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) {
-        g[v] = S_.val[v * C + ch];
-        delta[v] = 0;
-      });
+      parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) { delta[v] = 0; });
       int axes = 0;
       for (int ax = 0; ax < 3; ++ax) {
         if (exOf_[ax] < 0) continue;
         ++axes;
         // The two in-plane axes of the slices normal to ax.
         const int d0 = ax == 0 ? 1 : 0, d1 = ax == 2 ? 1 : 2;
-        cur = g;
+        parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) { cur[v] = S_.val[v * C + ch]; });
         for (int bnd = 0; bnd < NB; ++bnd) {
           pass(cur, tmp, d0, 1 << bnd);
           pass(tmp, next, d1, 1 << bnd);
@@ -945,7 +943,7 @@ class Engine {
       if (axes == 0) continue;
       const float inv = 1.0f / static_cast<float>(axes);
       parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) {
-        if (S_.active.empty() || S_.active[v]) S_.val[v * C + ch] = g[v] + delta[v] * inv;
+        if (S_.active.empty() || S_.active[v]) S_.val[v * C + ch] += delta[v] * inv;
       });
     }
   }
@@ -1743,7 +1741,9 @@ SynthResult Engine::run() {
       pass_ = Pass::Solver;
       slicePenalty_ = 0;
       const double tOpt = isw.seconds();
-      if (o_.bandTransfer && level_ > 0) bandTransfer();
+      // The band transfer: every step of a finer level; on the coarsest level (which starts
+      // from noise) once, in its second-to-last iteration, which the last one then fits.
+      if (o_.bandTransfer && (level_ > 0 || iteration + 2 == o_.iterations[level_])) bandTransfer();
       if (o_.histogramTransfer) histogramTransfer();
       rec.seconds = isw.seconds();
       rec.searchSeconds = tSearch;

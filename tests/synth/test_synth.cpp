@@ -759,6 +759,41 @@ TEST(SynthEngine, ExemplarCorrelationOfKnownImages) {
   EXPECT_THROW(exemplarCorrelation(flat, 0), anatex::Error);
 }
 
+// The band transfer on the one-level average (gravel: structures inside a window): once,
+// in the second-to-last iteration, after the structure has formed from the random start,
+// and fitted by the last iteration. It brings the slices' fine contrast closer to the
+// exemplar's and lowers the spectrum figure (docs/synthesis.md, "Round 6": 64^3, seeds
+// 1-3, s1 0.172 -> 0.147, sharpness 0.956 -> 0.965); the energy still falls at every
+// record, and the solid is the same at 1 and 2 threads.
+TEST(SynthEngine, BandTransferOnceSharpensTheOneLevelAverage) {
+  const std::optional<Exemplar> gravel = sharedExemplar("gravel");
+  if (!gravel) GTEST_SKIP() << "exemplar not found: ../shared/data/exemplars/gravel.png";
+  const Exemplar& ex = *gravel;
+  SynthOptions band;
+  band.size = 32;
+  band.periodic = true;
+  useAverageSchedule(band, 1);
+  ASSERT_EQ(band.iterations, (std::vector<int>{6}));
+  SynthOptions plain = band;
+  plain.bandTransfer = false;
+  auto [a, b] = atOneAndTwoThreads(ex, band);
+  EXPECT_TRUE(a.gray.data == b.gray.data);
+  const SynthResult p = synthesize(ex, plain);
+  EXPECT_FALSE(a.gray.data == p.gray.data);
+  for (std::size_t i = 1; i < a.iterations.size(); ++i)
+    EXPECT_LE(a.iterations[i].energy, a.iterations[i - 1].energy) << "record " << i;
+  const MetricsOptions mo = quickMetrics();
+  auto figures = [&](const SynthResult& r) { return computeMetrics(toSamples(r.gray), {&ex.image, &ex.image, &ex.image}, mo); };
+  const nlohmann::json mBand = figures(a), mPlain = figures(p);
+  const double sBand = mBand["spectrum"]["1"]["axes"].get<double>(), sPlain = mPlain["spectrum"]["1"]["axes"].get<double>();
+  const double hBand = mBand["gradient"]["sharpness_mean"].get<double>(), hPlain = mPlain["gradient"]["sharpness_mean"].get<double>();
+  std::printf("one level: spectrum axes s1 %.3f, without the transfer %.3f; sharpness %.3f, without %.3f\n", sBand, sPlain,
+              hBand, hPlain);
+  EXPECT_LT(sBand, sPlain);
+  EXPECT_LT(std::abs(hBand - 1.0), std::abs(hPlain - 1.0));
+  expectExemplarHistogram(a, ex, band.exemplarSize);
+}
+
 // axisConsistency on analytic images: l = 128 + 30 sin(2 pi x / 16) + 90 sin(2 pi y / 4)
 // varies about twelve times faster along rows (y) than along columns (x). With it on all
 // three orientations, solid axis y is seen along the x slices' columns and the z slices'

@@ -248,7 +248,11 @@ struct SynthOptions {
   // plane; the solid gets the mean over the axes of the changes. The average solver
   // blurs the fine detail on which the orientations disagree; this restores its
   // contrast, so that a finer level sharpens instead of keeping the blur of its
-  // interpolated start (docs/synthesis.md, "Round 4" and "Round 5"). Used by
+  // interpolated start (docs/synthesis.md, "Round 4" and "Round 5"). On the coarsest
+  // level, which starts from random matches (bands matched from noise sharpen the noise),
+  // it runs once, in the second-to-last iteration (none with fewer than 2): the
+  // structure has formed by then, and the last iteration fits the sharpened solid, so the
+  // one-level average of gravel and grass loses less fine contrast ("Round 6"). Used by
   // useAverageSchedule; off by default.
   bool bandTransfer = false;
   int bands = 2;  // --bands: the band transfer's bands, 1-4 (band b: binomial taps 2^b apart)
@@ -263,9 +267,9 @@ struct SynthOptions {
 // The average schedule (`anatex synth --schedule average`): Kopf 2007's IRLS weighted
 // mean (eq. 3) as the solver, with a sharper robust exponent r = 0.3, k-coherence search
 // from the first iteration on random matches (annLevels = 0), the start falloff (Kwatra
-// 2005 Gaussian weighting, sigma startFalloff taps) in every iteration, and on finer
-// levels the band transfer (bandTransfer). `levels` levels (1-3 tested), 6 iterations at
-// the coarsest and 4 at each finer one. Sets solver, levels, iterations, r, annLevels,
+// 2005 Gaussian weighting, sigma startFalloff taps) in every iteration, and the band
+// transfer (bandTransfer: every iteration of the finer levels, one of the coarsest).
+// `levels` levels (1-3 tested), 6 iterations at the coarsest and 4 at each finer one. Sets solver, levels, iterations, r, annLevels,
 // startFalloffIterations and bandTransfer of `o` and keeps the rest. Every voxel averages
 // the proposals of all three orientations instead of copying one of them, so the slices
 // have no bars (docs/synthesis.md, "Round 4"). One level suits exemplars whose structures
