@@ -759,6 +759,43 @@ TEST(SynthEngine, ExemplarCorrelationOfKnownImages) {
   EXPECT_THROW(exemplarCorrelation(flat, 0), anatex::Error);
 }
 
+namespace {
+// The average schedule with `levels` levels on a 32^3 periodic solid of `ex`, with the
+// band transfer (its solid checked at 1 and 2 threads) and without, and their spectrum
+// (axes, s1) and sharpness figures (the slices' fine contrast over the exemplar's: 1 as
+// sharp, below 1 blur).
+struct BandRun {
+  SynthOptions options;  // with the band transfer
+  SynthResult band, plain;
+  double spectrumBand = 0, spectrumPlain = 0, sharpBand = 0, sharpPlain = 0;
+};
+BandRun runBandTransfer(const Exemplar& ex, int levels) {
+  BandRun r;
+  r.options.size = 32;
+  r.options.periodic = true;
+  useAverageSchedule(r.options, levels);
+  EXPECT_TRUE(r.options.bandTransfer);
+  SynthOptions plain = r.options;
+  plain.bandTransfer = false;
+  auto [a, b] = atOneAndTwoThreads(ex, r.options);
+  EXPECT_TRUE(a.gray.data == b.gray.data);
+  r.band = std::move(a);
+  r.plain = synthesize(ex, plain);
+  EXPECT_FALSE(r.band.gray.data == r.plain.gray.data);
+  const MetricsOptions mo = quickMetrics();
+  auto figures = [&](const SynthResult& s) { return computeMetrics(toSamples(s.gray), {&ex.image, &ex.image, &ex.image}, mo); };
+  const nlohmann::json mBand = figures(r.band), mPlain = figures(r.plain);
+  r.spectrumBand = mBand["spectrum"]["1"]["axes"].get<double>();
+  r.spectrumPlain = mPlain["spectrum"]["1"]["axes"].get<double>();
+  r.sharpBand = mBand["gradient"]["sharpness_mean"].get<double>();
+  r.sharpPlain = mPlain["gradient"]["sharpness_mean"].get<double>();
+  std::printf("%d level(s): spectrum axes s1 %.3f, without the band transfer %.3f; sharpness %.3f, without %.3f\n", levels,
+              r.spectrumBand, r.spectrumPlain, r.sharpBand, r.sharpPlain);
+  expectExemplarHistogram(r.band, ex, r.options.exemplarSize);
+  return r;
+}
+}  // namespace
+
 // The band transfer on the one-level average (gravel: structures inside a window): once,
 // in the second-to-last iteration, after the structure has formed from the random start,
 // and fitted by the last iteration. It brings the slices' fine contrast closer to the
@@ -768,30 +805,12 @@ TEST(SynthEngine, ExemplarCorrelationOfKnownImages) {
 TEST(SynthEngine, BandTransferOnceSharpensTheOneLevelAverage) {
   const std::optional<Exemplar> gravel = sharedExemplar("gravel");
   if (!gravel) GTEST_SKIP() << "exemplar not found: ../shared/data/exemplars/gravel.png";
-  const Exemplar& ex = *gravel;
-  SynthOptions band;
-  band.size = 32;
-  band.periodic = true;
-  useAverageSchedule(band, 1);
-  ASSERT_EQ(band.iterations, (std::vector<int>{6}));
-  SynthOptions plain = band;
-  plain.bandTransfer = false;
-  auto [a, b] = atOneAndTwoThreads(ex, band);
-  EXPECT_TRUE(a.gray.data == b.gray.data);
-  const SynthResult p = synthesize(ex, plain);
-  EXPECT_FALSE(a.gray.data == p.gray.data);
-  for (std::size_t i = 1; i < a.iterations.size(); ++i)
-    EXPECT_LE(a.iterations[i].energy, a.iterations[i - 1].energy) << "record " << i;
-  const MetricsOptions mo = quickMetrics();
-  auto figures = [&](const SynthResult& r) { return computeMetrics(toSamples(r.gray), {&ex.image, &ex.image, &ex.image}, mo); };
-  const nlohmann::json mBand = figures(a), mPlain = figures(p);
-  const double sBand = mBand["spectrum"]["1"]["axes"].get<double>(), sPlain = mPlain["spectrum"]["1"]["axes"].get<double>();
-  const double hBand = mBand["gradient"]["sharpness_mean"].get<double>(), hPlain = mPlain["gradient"]["sharpness_mean"].get<double>();
-  std::printf("one level: spectrum axes s1 %.3f, without the transfer %.3f; sharpness %.3f, without %.3f\n", sBand, sPlain,
-              hBand, hPlain);
-  EXPECT_LT(sBand, sPlain);
-  EXPECT_LT(std::abs(hBand - 1.0), std::abs(hPlain - 1.0));
-  expectExemplarHistogram(a, ex, band.exemplarSize);
+  const BandRun r = runBandTransfer(*gravel, 1);
+  ASSERT_EQ(r.options.iterations, (std::vector<int>{6}));
+  for (std::size_t i = 1; i < r.band.iterations.size(); ++i)
+    EXPECT_LE(r.band.iterations[i].energy, r.band.iterations[i - 1].energy) << "record " << i;
+  EXPECT_LT(r.spectrumBand, r.spectrumPlain);
+  EXPECT_LT(std::abs(r.sharpBand - 1.0), std::abs(r.sharpPlain - 1.0));
 }
 
 // axisConsistency on analytic images: l = 128 + 30 sin(2 pi x / 16) + 90 sin(2 pi y / 4)
@@ -837,27 +856,13 @@ TEST(SynthEngine, BandTransferSharpensTheFinerLevelsOfTheAverage) {
   const std::optional<Exemplar> gravel = sharedExemplar("gravel");
   if (!gravel) GTEST_SKIP() << "exemplar not found: ../shared/data/exemplars/gravel.png";
   const Exemplar& ex = *gravel;
-  SynthOptions band;
-  band.size = 32;
-  band.periodic = true;
-  useAverageSchedule(band, 2);
-  EXPECT_TRUE(band.bandTransfer);
+  const BandRun r = runBandTransfer(ex, 2);
+  const SynthOptions& band = r.options;
+  const SynthResult& a = r.band;
   EXPECT_EQ(band.iterations, (std::vector<int>{6, 4}));
-  SynthOptions plain = band;
-  plain.bandTransfer = false;
-  auto [a, b] = atOneAndTwoThreads(ex, band);
-  EXPECT_TRUE(a.gray.data == b.gray.data);
-  const MetricsOptions mo = quickMetrics();
-  auto figures = [&](const SynthResult& r) { return computeMetrics(toSamples(r.gray), {&ex.image, &ex.image, &ex.image}, mo); };
-  const nlohmann::json mBand = figures(a), mPlain = figures(synthesize(ex, plain));
-  const double sBand = mBand["spectrum"]["1"]["axes"].get<double>(), sPlain = mPlain["spectrum"]["1"]["axes"].get<double>();
-  // sharpness: the slices' fine contrast over the exemplar's (1: as sharp; below: blur)
-  const double hBand = mBand["gradient"]["sharpness_mean"].get<double>(), hPlain = mPlain["gradient"]["sharpness_mean"].get<double>();
-  std::printf("spectrum axes s1: band transfer %.3f, without %.3f; sharpness %.3f, without %.3f\n", sBand, sPlain, hBand, hPlain);
-  EXPECT_LT(sBand, 0.7 * sPlain);
-  EXPECT_GT(hBand, 0.85);
-  EXPECT_LT(std::abs(hBand - 1.0), std::abs(hPlain - 1.0));
-  expectExemplarHistogram(a, ex, band.exemplarSize);
+  EXPECT_LT(r.spectrumBand, 0.7 * r.spectrumPlain);
+  EXPECT_GT(r.sharpBand, 0.85);
+  EXPECT_LT(std::abs(r.sharpBand - 1.0), std::abs(r.sharpPlain - 1.0));
   // Bounded (the bands' blur clamped at the border instead of wrapped): deterministic too.
   SynthOptions bounded = band;
   bounded.periodic = false;
