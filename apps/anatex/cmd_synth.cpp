@@ -6,13 +6,13 @@
 // the transition field, paper section 5.3) and reports each region's fidelity.
 #include <algorithm>
 #include <array>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <optional>
+#include <string>
 #include <utility>
 #include <vector>
-#include <string>
 
 #include "anatex/core/error.h"
 #include "anatex/io/image_io.h"
@@ -385,22 +385,22 @@ void run(SynthCli& a) {
   }
   applySchedule(a, use);  // auto looks at the exemplars
   o.validate();
+  OutputDir out(a.common.out);
   // Exemplars that contradict each other along a solid axis (synth::axisConsistency):
-  // warned about (even with --quiet: the solid cannot look like them), recorded below.
+  // warned about (even with --quiet: the solid cannot look like them), after the output
+  // folder is checked, and recorded below.
   std::array<double, 3> consistency{1, 1, 1};
   {
     std::array<Image2D, 3> prepared;
     std::array<const Image2D*, 3> ptr{nullptr, nullptr, nullptr};
-    for (int i = 0; i < 3; ++i)
-      if (use[i]) {
-        const int same = i > 0 && use[i] == use[i - 1] ? i - 1 : i > 1 && use[i] == use[0] ? 0 : -1;
-        if (same >= 0) {
-          ptr[i] = ptr[same];
-          continue;
-        }
-        prepared[i] = synth::preparedExemplar(use[i]->image, o.exemplarSize);
-        ptr[i] = &prepared[i];
-      }
+    for (int i = 0; i < 3; ++i) {
+      if (!use[i]) continue;
+      for (int j = 0; j < i && !ptr[i]; ++j)
+        if (use[j] == use[i]) ptr[i] = ptr[j];  // one exemplar on several orientations
+      if (ptr[i]) continue;
+      prepared[i] = synth::preparedExemplar(use[i]->image, o.exemplarSize);
+      ptr[i] = &prepared[i];
+    }
     consistency = synth::axisConsistency(ptr);
     for (int d = 0; d < 3; ++d)
       if (consistency[d] > synth::kInconsistentAxis)
@@ -410,8 +410,6 @@ void run(SynthCli& a) {
                      "(--exemplar-x/-y/-z) or constrain fewer orientations (--axes, e.g. xy for a brick wall)\n",
                      "xyz"[d], consistency[d]);
   }
-
-  OutputDir out(a.common.out);
   Report report("synth");
   report.setSeed(o.seed);
   auto& P = report.parameters();

@@ -1915,6 +1915,7 @@ std::array<double, 3> axisConsistency(const std::array<const Image2D*, 3>& prepa
       for (int x = 0; x + (dir == 0) < W; ++x, ++n) sum += std::abs(lum(x + (dir == 0), y + (dir == 1)) - lum(x, y));
     return n ? sum / n : 0.0;
   };
+  constexpr double kFlat = 0.5;  // half a grey level: flat exemplars compare finitely
   // the two (orientation, image direction) pairs that see each solid axis
   constexpr int seen[3][2][2] = {{{1, 0}, {2, 0}}, {{0, 0}, {2, 1}}, {{0, 1}, {1, 1}}};
   std::array<double, 3> ratio{1, 1, 1};
@@ -1923,8 +1924,7 @@ std::array<double, 3> axisConsistency(const std::array<const Image2D*, 3>& prepa
     const Image2D* B = prepared[seen[d][1][0]];
     if (!A || !B) continue;
     const double a = meanDiff(*A, seen[d][0][1]), b = meanDiff(*B, seen[d][1][1]);
-    if (a <= 0 || b <= 0) ratio[d] = a == b ? 1.0 : std::numeric_limits<double>::infinity();
-    else ratio[d] = std::max(a, b) / std::min(a, b);
+    ratio[d] = (std::max(a, b) + kFlat) / (std::min(a, b) + kFlat);
   }
   return ratio;
 }

@@ -816,10 +816,11 @@ TEST(SynthEngine, BandTransferOnceSharpensTheOneLevelAverage) {
 // axisConsistency on analytic images: l = 128 + 30 sin(2 pi x / 16) + 90 sin(2 pi y / 4)
 // varies about twelve times faster along rows (y) than along columns (x). With it on all
 // three orientations, solid axis y is seen along the x slices' columns and the z slices'
-// rows: the ratio is the analytic mean |difference| along y over that along x, and axes x
-// and z are seen along the same image direction twice (ratio 1). With the image
-// transposed on z the contradiction moves to axis x (columns of the y and z slices); with
-// z free, or an image equal to its own transpose, there is none.
+// rows: the ratio is the analytic mean |difference| along y over that along x (each plus
+// half a grey level), and axes x and z are seen along the same image direction twice
+// (ratio 1). With the image transposed on z the contradiction moves to axis x (columns of
+// the y and z slices); with z free, an image equal to its own transpose, or a flat image,
+// there is none.
 TEST(SynthEngine, AxisConsistencyOfKnownImages) {
   Image2D aniso(64, 64, 1), transposed(64, 64, 1), symmetric(64, 64, 1);
   auto l = [](int x, int y) { return 128 + 30 * std::sin(2 * M_PI * x / 16) + 90 * std::sin(2 * M_PI * y / 4); };
@@ -834,15 +835,17 @@ TEST(SynthEngine, AxisConsistencyOfKnownImages) {
     }
   auto c = axisConsistency({&aniso, &aniso, &aniso});
   EXPECT_DOUBLE_EQ(c[0], 1.0);
-  EXPECT_NEAR(c[1], dy / dx, 0.05 * dy / dx);
+  const double expect = (dy + 0.5) / (dx + 0.5);  // each plus half a grey level
+  EXPECT_NEAR(c[1], expect, 0.05 * expect);
   EXPECT_GT(c[1], kInconsistentAxis);
   EXPECT_DOUBLE_EQ(c[2], 1.0);
   const auto moved = axisConsistency({&aniso, &aniso, &transposed});
   EXPECT_NEAR(moved[0], c[1], 1e-9);
   EXPECT_DOUBLE_EQ(moved[1], 1.0);
   EXPECT_DOUBLE_EQ(moved[2], 1.0);
+  Image2D flat(64, 64, 1, 128);
   for (auto cc : {axisConsistency({&aniso, &aniso, nullptr}), axisConsistency({&symmetric, &symmetric, &symmetric}),
-                  axisConsistency({&aniso, nullptr, nullptr})})
+                  axisConsistency({&aniso, nullptr, nullptr}), axisConsistency({&flat, &flat, &flat})})
     for (int d = 0; d < 3; ++d) EXPECT_NEAR(cc[d], 1.0, 1e-9) << "axis " << d;
 }
 

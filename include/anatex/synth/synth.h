@@ -269,8 +269,9 @@ struct SynthOptions {
 // from the first iteration on random matches (annLevels = 0), the start falloff (Kwatra
 // 2005 Gaussian weighting, sigma startFalloff taps) in every iteration, and the band
 // transfer (bandTransfer: every iteration of the finer levels, one of the coarsest).
-// `levels` levels (1-3 tested), 6 iterations at the coarsest and 4 at each finer one. Sets solver, levels, iterations, r, annLevels,
-// startFalloffIterations and bandTransfer of `o` and keeps the rest. Every voxel averages
+// `levels` levels (1-3 tested), 6 iterations at the coarsest and 4 at each finer one.
+// Sets solver, levels, iterations, r, annLevels, startFalloffIterations and bandTransfer
+// of `o` and keeps the rest. Every voxel averages
 // the proposals of all three orientations instead of copying one of them, so the slices
 // have no bars (docs/synthesis.md, "Round 4"). One level suits exemplars whose structures
 // fit inside a window (gravel, grass: it beats the `best` default on the spectrum,
@@ -305,10 +306,11 @@ int averageScheduleLevels(const std::array<const Image2D*, 3>& prepared, int tap
 // solid shows a brick wall on all three orientations, since along y the x slices ask for
 // the bricks' short side and the z slices for their long one. Per axis seen by two
 // exemplars: the ratio (>= 1) of their mean absolute luminance differences between
-// neighbouring pixels along the directions that map to the axis; 1 for an axis seen by
-// fewer than two. `prepared`: preparedExemplar images of the x, y, z slice orientations,
-// null where the orientation is not constrained. At 128 px with one exemplar on all
-// three orientations: brick 2.4 on y, ihc 1.2, gravel and grass 1.0 (docs/synthesis.md, "Brick").
+// neighbouring pixels along the directions that map to the axis, each plus half a grey
+// level (so that flat exemplars compare finitely); 1 for an axis seen by fewer than two.
+// `prepared`: preparedExemplar images of the x, y, z slice orientations, null where the
+// orientation is not constrained. At 128 px with one exemplar on all three orientations:
+// brick 2.3 on y, ihc 1.2, gravel and grass 1.0 ("Brick" in docs/synthesis.md).
 std::array<double, 3> axisConsistency(const std::array<const Image2D*, 3>& prepared);
 
 // axisConsistency above this: the exemplars contradict each other along that axis
