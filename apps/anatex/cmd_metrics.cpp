@@ -4,6 +4,7 @@
 // per-region fidelity (--material FILE.json or --region-exemplar) and correspondence with a second instance
 // (--volume-b, --coords-b).
 #include <algorithm>
+#include <array>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -231,6 +232,18 @@ void run(MetricsCli& a) {
       return synth::computeMetrics(tex.solid, ex, a.o, maskUsed, frames.size() ? &frames : nullptr,
                                    makeProgress(a.common));
     });
+    if (!frames.size()) {
+      // How far the exemplars contradict each other along each axis (synth::axisConsistency):
+      // above synth::kInconsistentAxis no solid can match them all on that axis.
+      std::array<Image2D, 3> prepared;
+      std::array<const Image2D*, 3> ptr{nullptr, nullptr, nullptr};
+      for (int i = 0; i < 3; ++i) {
+        prepared[i] = synth::preparedExemplar(*ex[i], a.o.exemplarSize);
+        ptr[i] = &prepared[i];
+      }
+      const auto c = synth::axisConsistency(ptr);
+      F["axis_consistency"] = {{"x", c[0]}, {"y", c[1]}, {"z", c[2]}};
+    }
   }
   if (guided) {
     const synth::FrameOrientation of = report.stage("orientation", [&] {

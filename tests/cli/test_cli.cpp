@@ -814,7 +814,7 @@ TEST_F(Cli, SynthExemplarSheetIsAGuidedModeFlag) {
 // slices) at once. `anatex synth` says so on stderr (even with --quiet), records
 // synth::axisConsistency in the report and still writes the solid; per-direction
 // exemplars that agree (x and y slices only: the stripes' rows are z on both) give no
-// warning.
+// warning. `anatex metrics` reports the figure of the exemplars it is given.
 TEST_F(Cli, SynthWarnsWhenTheExemplarsContradictAlongAnAxis) {
   writeGuidedExemplars(dir_);
   Result r = anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--periodic", "--levels", "1",
@@ -827,6 +827,13 @@ TEST_F(Cli, SynthWarnsWhenTheExemplarsContradictAlongAnAxis) {
   EXPECT_GT(c.value("y", 0.0), anatex::synth::kInconsistentAxis);
   EXPECT_DOUBLE_EQ(c.value("x", 0.0), 1.0);
   EXPECT_TRUE(fs::exists(dir_ / "all" / "solid.nii.gz"));
+  // `anatex metrics` reports the same figure for the exemplars it judges by
+  r = anatex({"metrics", "--volume", "all/solid.nii.gz", "--exemplar", "stripes.png", "--exemplar-size", "0",
+              "--periodic", "--samples", "200", "--exemplar-samples", "200", "--out", "m", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  json mc = readReport(dir_ / "m" / "report.json")["figures"]["axis_consistency"];
+  EXPECT_DOUBLE_EQ(mc.value("y", 0.0), c.value("y", -1.0));
+  EXPECT_DOUBLE_EQ(mc.value("z", 0.0), 1.0);
   r = anatex({"synth", "--exemplar-x", "stripes.png", "--exemplar-y", "stripes.png", "--axes", "xy", "--size", "16",
               "--periodic", "--levels", "1", "--iterations", "1", "--exemplar-size", "0", "--out", "xy", "--quiet"});
   ASSERT_EQ(r.rc, 0) << r.describe();
