@@ -235,13 +235,7 @@ void run(MetricsCli& a) {
     if (!frames.size()) {
       // How far the exemplars contradict each other along each axis (synth::axisConsistency):
       // above synth::kInconsistentAxis no solid can match them all on that axis.
-      std::array<Image2D, 3> prepared;
-      std::array<const Image2D*, 3> ptr{nullptr, nullptr, nullptr};
-      for (int i = 0; i < 3; ++i) {
-        prepared[i] = synth::preparedExemplar(*ex[i], a.o.exemplarSize);
-        ptr[i] = &prepared[i];
-      }
-      const auto c = synth::axisConsistency(ptr);
+      const auto c = synth::axisConsistency(synth::prepareExemplars(ex, a.o.exemplarSize).pointers());
       F["axis_consistency"] = {{"x", c[0]}, {"y", c[1]}, {"z", c[2]}};
     }
   }

@@ -68,7 +68,8 @@ constexpr const char* kEngineFlags[] = {"--solver", "--levels", "--iterations", 
 // synth::averageScheduleLevels (1 level when the exemplars' structures fit in a window,
 // else 3); then every flag given on the command line keeps its value. levels: the options
 // as given. auto: average unless one of kEngineFlags is given, then levels.
-void applySchedule(SynthCli& a, const std::array<const synth::Exemplar*, 3>& use) {
+// `prepared`: the exemplars as synthesis uses them (synth::prepareExemplars).
+void applySchedule(SynthCli& a, const std::array<const Image2D*, 3>& prepared) {
   a.scheduleRun = a.schedule;
   if (a.schedule == "auto") {
     bool byHand = false;
@@ -76,14 +77,7 @@ void applySchedule(SynthCli& a, const std::array<const synth::Exemplar*, 3>& use
     a.scheduleRun = byHand ? "levels" : "average";
   }
   if (a.scheduleRun != "average") return;
-  std::array<Image2D, 3> prepared;
-  std::array<const Image2D*, 3> ptr{nullptr, nullptr, nullptr};
-  for (int i = 0; i < 3; ++i)
-    if (use[i]) {
-      prepared[i] = synth::preparedExemplar(use[i]->image, a.o.exemplarSize);
-      ptr[i] = &prepared[i];
-    }
-  const int autoLevels = synth::averageScheduleLevels(ptr, a.o.taps, &a.exemplarCorrelation);
+  const int autoLevels = synth::averageScheduleLevels(prepared, a.o.taps, &a.exemplarCorrelation);
   a.correlationMeasured = true;
   const synth::SynthOptions parsed = a.o;
   synth::useAverageSchedule(a.o, a.given("--levels") ? parsed.levels : autoLevels);
@@ -383,7 +377,11 @@ void run(SynthCli& a) {
     for (int i = 0; i < 3; ++i)
       if (use[i] && use[i] != &base) fail("--feature with per-direction exemplars is not supported by the CLI");
   }
-  applySchedule(a, use);  // auto looks at the exemplars
+  std::array<const Image2D*, 3> raw{nullptr, nullptr, nullptr};
+  for (int i = 0; i < 3; ++i)
+    if (use[i]) raw[i] = &use[i]->image;
+  const synth::PreparedExemplars prepared = synth::prepareExemplars(raw, o.exemplarSize);
+  applySchedule(a, prepared.pointers());  // auto looks at the exemplars
   o.validate();
   OutputDir out(a.common.out);
   // Exemplars that contradict each other along a solid axis (synth::axisConsistency):
@@ -391,17 +389,7 @@ void run(SynthCli& a) {
   // folder is checked, and recorded below.
   std::array<double, 3> consistency{1, 1, 1};
   {
-    std::array<Image2D, 3> prepared;
-    std::array<const Image2D*, 3> ptr{nullptr, nullptr, nullptr};
-    for (int i = 0; i < 3; ++i) {
-      if (!use[i]) continue;
-      for (int j = 0; j < i && !ptr[i]; ++j)
-        if (use[j] == use[i]) ptr[i] = ptr[j];  // one exemplar on several orientations
-      if (ptr[i]) continue;
-      prepared[i] = synth::preparedExemplar(use[i]->image, o.exemplarSize);
-      ptr[i] = &prepared[i];
-    }
-    consistency = synth::axisConsistency(ptr);
+    consistency = synth::axisConsistency(prepared.pointers());
     for (int d = 0; d < 3; ++d)
       if (consistency[d] > synth::kInconsistentAxis)
         std::fprintf(stderr,
@@ -468,8 +456,8 @@ void run(SynthCli& a) {
   auto& F = report.figures();
   F["synthesis"] = r.toJson();
   // Histogram figures of the solid against the (prepared) exemplar of z (or the first one).
-  const synth::Exemplar* first = use[2] ? use[2] : use[1] ? use[1] : use[0];
-  Image2D prep = synth::preparedExemplar(first->image, o.exemplarSize);
+  const auto preparedPtr = prepared.pointers();
+  const Image2D& prep = *(preparedPtr[2] ? preparedPtr[2] : preparedPtr[1] ? preparedPtr[1] : preparedPtr[0]);
   {
     const int C = r.channels;
     nlohmann::json h;

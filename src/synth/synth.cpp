@@ -81,6 +81,27 @@ Image2D preparedExemplar(const Image2D& image, int exemplarSize) {
   return out;
 }
 
+std::array<const Image2D*, 3> PreparedExemplars::pointers() const {
+  std::array<const Image2D*, 3> p{nullptr, nullptr, nullptr};
+  for (int i = 0; i < 3; ++i)
+    if (index[i] >= 0) p[i] = &images[index[i]];
+  return p;
+}
+
+PreparedExemplars prepareExemplars(const std::array<const Image2D*, 3>& exemplars, int exemplarSize) {
+  PreparedExemplars out;
+  int count = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (!exemplars[i]) continue;
+    for (int j = 0; j < i && out.index[i] < 0; ++j)
+      if (exemplars[j] == exemplars[i]) out.index[i] = out.index[j];
+    if (out.index[i] >= 0) continue;
+    out.images[count] = preparedExemplar(*exemplars[i], exemplarSize);
+    out.index[i] = count++;
+  }
+  return out;
+}
+
 Volume<Mat3f> framesToIndexSpace(const Volume<Vec3f>& du, const Volume<Vec3f>& dv, const Volume<Vec3f>& dtau) {
   if (!sameGrid(du.grid, dv.grid) || !sameGrid(du.grid, dtau.grid))
     fail("the frame volumes du, dv and dtau are on different grids");

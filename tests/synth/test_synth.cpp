@@ -813,6 +813,23 @@ TEST(SynthEngine, BandTransferOnceSharpensTheOneLevelAverage) {
   EXPECT_LT(std::abs(r.sharpBand - 1.0), std::abs(r.sharpPlain - 1.0));
 }
 
+// prepareExemplars: one prepared image per distinct exemplar, downsampled as synthesis
+// does (preparedExemplar), null orientations left null.
+TEST(SynthEngine, PrepareExemplarsOncePerDistinctExemplar) {
+  Image2D a = blobExemplar(64, 6, 2), b = blobExemplar(32, 4, 3);
+  const PreparedExemplars p = prepareExemplars({&a, nullptr, &a}, 32);
+  EXPECT_EQ(p.index[0], p.index[2]);
+  EXPECT_EQ(p.index[1], -1);
+  const auto ptr = p.pointers();
+  EXPECT_EQ(ptr[1], nullptr);
+  EXPECT_EQ(ptr[0], ptr[2]);
+  EXPECT_EQ(ptr[0]->width, 32);
+  EXPECT_TRUE(ptr[0]->pixels == preparedExemplar(a, 32).pixels);
+  const PreparedExemplars q = prepareExemplars({&a, &b, &a}, 32);
+  EXPECT_NE(q.pointers()[0], q.pointers()[1]);
+  EXPECT_TRUE(q.pointers()[1]->pixels == b.pixels);  // already 32 px: unchanged
+}
+
 // axisConsistency on analytic images: l = 128 + 30 sin(2 pi x / 16) + 90 sin(2 pi y / 4)
 // varies about twelve times faster along rows (y) than along columns (x). With it on all
 // three orientations, solid axis y is seen along the x slices' columns and the z slices'

@@ -390,4 +390,13 @@ Volume<Mat3f> framesToIndexSpace(const Volume<Vec3f>& du, const Volume<Vec3f>& d
 // The exemplar as synthesis uses it (downsampled to options.exemplarSize), 8-bit.
 Image2D preparedExemplar(const Image2D& image, int exemplarSize);
 
+// preparedExemplar of the x, y, z orientations' exemplars, once per distinct exemplar
+// (the same pointer on several orientations is prepared once); null entries stay null.
+struct PreparedExemplars {
+  std::array<Image2D, 3> images;
+  std::array<int, 3> index{-1, -1, -1};  // orientation -> images[] entry, -1: none
+  std::array<const Image2D*, 3> pointers() const;
+};
+PreparedExemplars prepareExemplars(const std::array<const Image2D*, 3>& exemplars, int exemplarSize);
+
 }  // namespace anatex::synth
