@@ -58,25 +58,8 @@ const Orientation kOrient[6] = {
 struct Sampler {
   const SolidSamples& S;
   bool periodic;
-  int wrap(int c, int n) const { return periodic ? ((c % n) + n) % n : std::clamp(c, 0, n - 1); }
   void at(const double p[3], float* out) const {
-    const int C = S.channels;
-    int i0[3];
-    double f[3];
-    for (int d = 0; d < 3; ++d) {
-      double fl = std::floor(p[d]);
-      i0[d] = static_cast<int>(fl);
-      f[d] = p[d] - fl;
-    }
-    for (int c = 0; c < C; ++c) out[c] = 0;
-    for (int k = 0; k < 8; ++k) {
-      double w = ((k & 1) ? f[0] : 1 - f[0]) * ((k & 2) ? f[1] : 1 - f[1]) * ((k & 4) ? f[2] : 1 - f[2]);
-      if (w == 0) continue;
-      int x = wrap(i0[0] + (k & 1), S.size[0]), y = wrap(i0[1] + ((k >> 1) & 1), S.size[1]),
-          z = wrap(i0[2] + ((k >> 2) & 1), S.size[2]);
-      const float* v = &S.values[((static_cast<std::size_t>(z) * S.size[1] + y) * S.size[0] + x) * C];
-      for (int c = 0; c < C; ++c) out[c] += static_cast<float>(w * v[c]);
-    }
+    sampleTrilinear(S.values.data(), S.size.data(), S.channels, periodic, p, out);
   }
 };
 

@@ -242,6 +242,31 @@ int AnnIndex::knn(const float* query, int k, float eps, int* indices, float* sqD
   return found;
 }
 
+namespace {
+// A nanoflann result set holding the nearest point that `keep` accepts; the search
+// prunes by its distance, so the result is exact (eps = 0).
+struct NearestKept {
+  const std::function<bool(int)>& keep;
+  float best = std::numeric_limits<float>::infinity();
+  std::uint32_t index = std::numeric_limits<std::uint32_t>::max();
+  bool full() const { return index != std::numeric_limits<std::uint32_t>::max(); }
+  float worstDist() const { return best; }
+  bool addPoint(float d, std::uint32_t i) {
+    if (d < best && keep(static_cast<int>(i))) best = d, index = i;
+    return true;
+  }
+};
+}  // namespace
+
+int AnnIndex::nearestWhere(const float* query, const std::function<bool(int)>& keep, float* sqDistance) const {
+  if (!impl_ || !impl_->tree || impl_->cloud.n == 0) return -1;
+  NearestKept rs{keep};
+  impl_->tree->findNeighbors(rs, query, nanoflann::SearchParams(0, 0.f));
+  if (!rs.full()) return -1;
+  if (sqDistance) *sqDistance = rs.best;
+  return static_cast<int>(rs.index);
+}
+
 int AnnIndex::size() const { return impl_ ? impl_->cloud.n : 0; }
 int AnnIndex::dims() const { return impl_ ? impl_->cloud.d : 0; }
 

@@ -313,34 +313,22 @@ class Engine {
   }
 
   // The exemplar level's own figure: mean RMS per-tap distance of a deterministic sample
-  // of up to 256 anchors to their nearest anchor at Chebyshev offset >= taps (nearest in
-  // PCA space, by brute force; full distance of the winner). Reduced in sample order.
+  // of up to 1024 anchors to their nearest anchor at Chebyshev offset >= taps (exact
+  // nearest in PCA space; full distance of the winner). Reduced in sample order. 1024
+  // anchors give the mean within 0.3 % of all anchors' on gravel and ihc (256: 0.6 %),
+  // below the level-to-level differences the normalised energies are read for
+  // (docs/synthesis.md, "Round 7").
   double ownFigure(const ExemplarLevel& E) const {
-    const int nA = static_cast<int>(E.anchorPixel.size()), Q = std::min(nA, 256), D = E.dimension();
+    const int nA = static_cast<int>(E.anchorPixel.size()), Q = std::min(nA, 1024), D = E.dimension();
     const int sep = o_.taps;
     std::vector<double> own(Q, -1.0);
     parallelForDynamic(Q, 8, [&](std::int64_t qi) {
       const int id = static_cast<int>((static_cast<std::int64_t>(qi) * nA) / Q);
       const int x = E.anchorX(id), y = E.anchorY(id);
-      int best = -1;
-      float bd = std::numeric_limits<float>::infinity();
-      // The exact 64 nearest in PCA space first; brute force when none is far enough.
-      const int k = std::min(nA, 64);
-      std::vector<int> idx(k);
-      std::vector<float> dd(k);
-      const int found = E.ann.knn(E.projected.row(id).data(), k, 0.f, idx.data(), dd.data());
-      for (int t = 0; t < found && best < 0; ++t)
-        if (std::max(std::abs(E.anchorX(idx[t]) - x), std::abs(E.anchorY(idx[t]) - y)) >= sep) best = idx[t];
-      if (best < 0) {
-        for (int t = 0; t < nA; ++t) {
-          if (std::max(std::abs(E.anchorX(t) - x), std::abs(E.anchorY(t) - y)) < sep) continue;
-          float d2 = (E.projected.row(t) - E.projected.row(id)).squaredNorm();
-          if (d2 < bd) {
-            bd = d2;
-            best = t;
-          }
-        }
-      }
+      // The exact nearest in PCA space among the anchors that do not overlap this one.
+      const int best = E.ann.nearestWhere(
+          E.projected.row(id).data(),
+          [&](int t) { return std::max(std::abs(E.anchorX(t) - x), std::abs(E.anchorY(t) - y)) >= sep; }, nullptr);
       if (best < 0) return;
       std::vector<float> a(D), b(D);
       E.neighbourhood(id, a.data());
@@ -468,26 +456,9 @@ class Engine {
     return buf;
   }
 
-  // Trilinear sample of all channels at continuous voxel position p.
+  // Trilinear sample of all channels at continuous voxel position p (neighbourhood.h).
   void sampleTrilinear(const double p[3], float* out) const {
-    int i0[3];
-    double f[3];
-    for (int d = 0; d < 3; ++d) {
-      double fl = std::floor(p[d]);
-      i0[d] = static_cast<int>(fl);
-      f[d] = p[d] - fl;
-    }
-    const int C = S_.C;
-    for (int ch = 0; ch < C; ++ch) out[ch] = 0;
-    for (int corner = 0; corner < 8; ++corner) {
-      int x = wrapOrClamp(i0[0] + (corner & 1), 0), y = wrapOrClamp(i0[1] + ((corner >> 1) & 1), 1),
-          z = wrapOrClamp(i0[2] + ((corner >> 2) & 1), 2);
-      double w = ((corner & 1) ? f[0] : 1 - f[0]) * (((corner >> 1) & 1) ? f[1] : 1 - f[1]) *
-                 (((corner >> 2) & 1) ? f[2] : 1 - f[2]);
-      if (w == 0) continue;
-      const float* v = &S_.val[lin(x, y, z) * C];
-      for (int ch = 0; ch < C; ++ch) out[ch] += static_cast<float>(w) * v[ch];
-    }
+    synth::sampleTrilinear(S_.val.data(), S_.d.data(), S_.C, o_.periodic, p, out);
   }
 
   // The slice neighbourhood of centre c on axis a (N*N*C floats, exemplar layout).

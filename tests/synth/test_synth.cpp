@@ -163,6 +163,37 @@ TEST(SynthAnn, ExactAndApproximateSearchAgainstBruteForce) {
   EXPECT_GE(approxHits, Q * 7 / 10);
 }
 
+// nearestWhere (the exemplar's own figure: the nearest non-overlapping neighbourhood) is
+// the brute-force nearest among the kept points, also when every near point is skipped.
+TEST(SynthAnn, NearestWhereSkipsRejectedPointsExactly) {
+  const int n = 2000, d = 10, Q = 200;
+  std::vector<float> pts(static_cast<std::size_t>(n) * d);
+  for (int i = 0; i < n * d; ++i) pts[i] = static_cast<float>(normal01(21, i) * std::exp(-(i % d) / 5.0));
+  AnnIndex ann;
+  ann.build(pts.data(), n, d);
+  auto d2 = [&](int i, int j) {
+    float acc = 0;
+    for (int t = 0; t < d; ++t) acc += (pts[i * d + t] - pts[j * d + t]) * (pts[i * d + t] - pts[j * d + t]);
+    return acc;
+  };
+  for (int q = 0; q < Q; ++q) {
+    const int id = (q * 37) % n;
+    // Reject the query itself and its 100 nearest points: the search must go past them.
+    std::vector<int> order(n);
+    for (int i = 0; i < n; ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return d2(id, a) < d2(id, b); });
+    std::vector<char> rejected(n, 0);
+    for (int r = 0; r <= 100; ++r) rejected[order[r]] = 1;
+    float got = -1;
+    const int best = ann.nearestWhere(&pts[id * d], [&](int t) { return !rejected[t]; }, &got);
+    ASSERT_GE(best, 0);
+    EXPECT_FALSE(rejected[best]);
+    EXPECT_NEAR(got, d2(id, order[101]), 1e-4f * std::max(1.f, got));
+    EXPECT_NEAR(d2(id, best), d2(id, order[101]), 1e-4f * std::max(1.f, got));
+  }
+  EXPECT_EQ(ann.nearestWhere(&pts[0], [](int) { return false; }, nullptr), -1);
+}
+
 TEST(SynthExemplar, NeighbourhoodsPcaAndCoherenceSets) {
   Image2D img = blobExemplar(40, 36, 3);
   ExemplarLevelOptions o;

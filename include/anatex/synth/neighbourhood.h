@@ -17,7 +17,10 @@
 //    offsets run -4..3. The vector layout is ((b * N + a) * C + channel), channel fastest.
 //  * An anchor is "valid" when all taps lie inside the image (no wrap-around: exemplars
 //    are not assumed tileable).
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -55,6 +58,33 @@ FloatImage pyramidDown(const FloatImage& img);
 // inside): negative inside, positive outside (exact 2-D EDT, Felzenszwalb & Huttenlocher 2012).
 FloatImage signedDistance(const Image2D& mask);
 
+// Trilinear sample of all `channels` of a solid at continuous voxel position p (voxel
+// centres at integer indices): values are x-fastest, channels interleaved,
+// ((z * dims[1] + y) * dims[0] + x) * channels + c. Corners wrap when periodic, else
+// clamp to the edge voxels. The synthesis (rotated neighbourhoods) and the metrics
+// (oblique slices) share it, so both read a solid alike.
+inline void sampleTrilinear(const float* values, const int dims[3], int channels, bool periodic, const double p[3],
+                            float* out) {
+  auto wrap = [&](int c, int n) { return periodic ? ((c % n) + n) % n : std::clamp(c, 0, n - 1); };
+  int i0[3];
+  double f[3];
+  for (int d = 0; d < 3; ++d) {
+    const double fl = std::floor(p[d]);
+    i0[d] = static_cast<int>(fl);
+    f[d] = p[d] - fl;
+  }
+  for (int c = 0; c < channels; ++c) out[c] = 0;
+  for (int corner = 0; corner < 8; ++corner) {
+    const double w = ((corner & 1) ? f[0] : 1 - f[0]) * (((corner >> 1) & 1) ? f[1] : 1 - f[1]) *
+                     (((corner >> 2) & 1) ? f[2] : 1 - f[2]);
+    if (w == 0) continue;
+    const int x = wrap(i0[0] + (corner & 1), dims[0]), y = wrap(i0[1] + ((corner >> 1) & 1), dims[1]),
+              z = wrap(i0[2] + ((corner >> 2) & 1), dims[2]);
+    const float* v = values + ((static_cast<std::size_t>(z) * dims[1] + y) * dims[0] + x) * channels;
+    for (int c = 0; c < channels; ++c) out[c] += static_cast<float>(w) * v[c];
+  }
+}
+
 // Principal component analysis of row vectors (Eigen SelfAdjointEigenSolver on the
 // covariance). Keeps the fewest leading components that explain >= varianceFraction of
 // the variance, at most maxDims (and at least 1).
@@ -86,6 +116,10 @@ class AnnIndex {
   void build(const float* points, int n, int d);
   // Fills up to k (index, squared distance) pairs, nearest first; returns the count.
   int knn(const float* query, int k, float eps, int* indices, float* sqDistances) const;
+  // The exact nearest point among those for which keep(index) is true (the k-d tree
+  // search with the others skipped); -1 when none is kept. sqDistance: its squared
+  // distance (may be null).
+  int nearestWhere(const float* query, const std::function<bool(int)>& keep, float* sqDistance) const;
   int size() const;
   int dims() const;
 

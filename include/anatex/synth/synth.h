@@ -344,7 +344,7 @@ struct LevelRecord {
   // The exemplar level's own figure (mean over the constrained axes): the mean RMS per-tap
   // distance of its neighbourhoods to their nearest non-overlapping neighbourhood
   // (Chebyshev offset >= taps; as metrics.h's completeness "exemplar_own", on a
-  // deterministic sample of up to 256 anchors, nearest found in PCA space).
+  // deterministic sample of up to 1024 anchors, exact nearest in PCA space).
   double exemplarOwn = 0;
   double entryEnergy = 0, entryNormalised = 0;  // record 0: the solid the level starts from
   // Finer levels: the energy of the interpolated coarser solid, measured by the search of
