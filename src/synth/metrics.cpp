@@ -463,26 +463,12 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
         double acc = 0;
         for (int t = 0; t < D; ++t) acc += double(x[t] - all[static_cast<std::size_t>(nn) * D + t]) * (x[t] - all[static_cast<std::size_t>(nn) * D + t]);
         toSolid[qi] = std::sqrt(acc / D);
-        // Own figure: nearest non-overlapping exemplar neighbourhood.
-        const int kk = std::min<int>(256, static_cast<int>(E0.anchorPixel.size()));
-        std::vector<int> idx(kk);
-        std::vector<float> dist(kk);
-        int found = E0.ann.knn(y, kk, o.annEps, idx.data(), dist.data());
-        int best = -1;
-        for (int t = 0; t < found && best < 0; ++t)
-          if (std::max(std::abs(E0.anchorX(idx[t]) - E0.anchorX(id)), std::abs(E0.anchorY(idx[t]) - E0.anchorY(id))) >= sep)
-            best = idx[t];
-        if (best < 0) {  // brute force in PCA space
-          float bd = std::numeric_limits<float>::infinity();
-          for (int t = 0; t < static_cast<int>(E0.anchorPixel.size()); ++t) {
-            if (std::max(std::abs(E0.anchorX(t) - E0.anchorX(id)), std::abs(E0.anchorY(t) - E0.anchorY(id))) < sep) continue;
-            float dd2 = (E0.projected.row(t) - E0.projected.row(id)).squaredNorm();
-            if (dd2 < bd) {
-              bd = dd2;
-              best = t;
-            }
-          }
-        }
+        // Own figure: the exact nearest non-overlapping exemplar neighbourhood (in PCA
+        // space, as the synthesis' LevelRecord::exemplarOwn).
+        const int ax = E0.anchorX(id), ay = E0.anchorY(id);
+        const int best = E0.ann.nearestWhere(
+            y, [&](int t) { return std::max(std::abs(E0.anchorX(t) - ax), std::abs(E0.anchorY(t) - ay)) >= sep; },
+            nullptr);
         if (best < 0) {
           own[qi] = 0;
           return;
