@@ -26,6 +26,7 @@ namespace {
 struct MetricsCli {
   CommonOptions common;
   std::string volume, exemplar, exemplarX, exemplarY, exemplarZ, mask, frame;
+  std::string axes = "xyz";  // the judged slice orientations (as anatex synth --axes)
   std::string coords, volumeB, coordsB, material;
   std::vector<std::string> regionExemplars;
   synth::MetricsOptions o;
@@ -104,15 +105,24 @@ void run(MetricsCli& a) {
   if (exemplarFigures) {
     const std::string* paths[3] = {&a.exemplarX, &a.exemplarY, &a.exemplarZ};
     const char* flags[3] = {"--exemplar-x", "--exemplar-y", "--exemplar-z"};
+    bool judged[3] = {false, false, false};
+    for (char c : a.axes) {
+      if (c < 'x' || c > 'z') fail("--axes takes letters x, y, z (got '{}')", a.axes);
+      judged[c - 'x'] = true;
+    }
+    if (a.axes.empty()) fail("--axes is empty: give the judged orientations, e.g. xy");
+    for (int i = 0; i < 3; ++i)
+      if (!judged[i] && !paths[i]->empty()) fail("{} is given but --axes {} leaves {} free", flags[i], a.axes, "xyz"[i]);
     if (!a.exemplar.empty()) base = loadImage(a.exemplar, "--exemplar");
     for (int i = 0; i < 3; ++i) {
+      if (!judged[i]) continue;  // a free orientation: its slices are not judged
       if (!paths[i]->empty()) {
         per[i] = loadImage(*paths[i], flags[i]);
         ex[i] = &per[i];
       } else if (!a.exemplar.empty()) {
         ex[i] = &base;
       } else {
-        fail("no exemplar for axis {}: give --exemplar or {}", "xyz"[i], flags[i]);
+        fail("no exemplar for axis {}: give --exemplar or {}, or leave {} free (--axes)", "xyz"[i], flags[i], "xyz"[i]);
       }
     }
   }
@@ -213,6 +223,7 @@ void run(MetricsCli& a) {
   P["exemplar_x"] = a.exemplarX;
   P["exemplar_y"] = a.exemplarY;
   P["exemplar_z"] = a.exemplarZ;
+  P["axes"] = a.axes;
   P["mask"] = maskName;
   P["frame"] = frameName;
   P["material"] = a.material;
@@ -274,6 +285,10 @@ void registerMetrics(CLI::App& app) {
   sub->add_option("--exemplar-x", a->exemplarX, "Exemplar for slices orthogonal to x");
   sub->add_option("--exemplar-y", a->exemplarY, "Exemplar for slices orthogonal to y");
   sub->add_option("--exemplar-z", a->exemplarZ, "Exemplar for slices orthogonal to z");
+  sub->add_option("--axes", a->axes,
+                  "Slice orientations judged (letters of xyz; as anatex synth --axes): the others are free, "
+                  "e.g. xy for a brick solid from --exemplar-x/-y")
+      ->capture_default_str();
   sub->add_option("--mask", a->mask, "Evaluate only neighbourhoods centred inside this mask (default with --coords: "
                                      "its mask)");
   sub->add_option("--frame", a->frame, "Folder with du/dv/dtau.nii.gz: evaluate slices in these local frames "

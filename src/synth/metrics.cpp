@@ -84,8 +84,9 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
                               const Progress& progress) {
   o.validate();
   const int C = solid.channels;
+  if (!exemplars[0] && !exemplars[1] && !exemplars[2]) fail("metrics need an exemplar (--exemplar)");
   for (int a = 0; a < 3; ++a) {
-    if (!exemplars[a]) fail("metrics need an exemplar for axis {} (--exemplar)", "xyz"[a]);
+    if (!exemplars[a]) continue;  // a free slice orientation: not judged
     int ec = exemplars[a]->channels >= 3 ? 3 : 1;
     if (ec != C) fail("the volume has {} channel(s) but the exemplar has {} (--exemplar / --volume)", C, ec);
   }
@@ -97,8 +98,9 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
   // Prepared exemplars, distinct.
   std::map<const Image2D*, int> ids;
   std::vector<FloatImage> prepared;
-  std::array<int, 3> exOf{};
+  std::array<int, 3> exOf{-1, -1, -1};  // -1: a free orientation
   for (int a = 0; a < 3; ++a) {
+    if (!exemplars[a]) continue;
     auto it = ids.find(exemplars[a]);
     if (it == ids.end()) {
       it = ids.emplace(exemplars[a], static_cast<int>(prepared.size())).first;
@@ -225,16 +227,25 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
     // the axis imply (slice x: columns -> y, rows -> z; slice y: columns -> x, rows -> z;
     // slice z: columns -> x, rows -> y). Below 1: blur; above 1: noise or seams.
     {
-      const double expect[3] = {(colMean[exOf[1]] + colMean[exOf[2]]) / 2, (colMean[exOf[0]] + rowMean[exOf[2]]) / 2,
-                                (rowMean[exOf[0]] + rowMean[exOf[1]]) / 2};
+      // Each axis' two (slice orientation, exemplar direction) pairs; a free orientation
+      // implies nothing, and an axis that lies only in free orientations gets no figure.
+      constexpr int kAlong[3][2][2] = {{{1, 0}, {2, 0}}, {{0, 0}, {2, 1}}, {{0, 1}, {1, 1}}};  // {slice, 0 col / 1 row}
       double sumSharp = 0;
+      int nSharp = 0;
       for (int d = 0; d < 3; ++d) {
+        double expect = 0;
+        int n = 0;
+        for (const auto& pr : kAlong[d])
+          if (exOf[pr[0]] >= 0) expect += pr[1] ? rowMean[exOf[pr[0]]] : colMean[exOf[pr[0]]], ++n;
+        if (n == 0) continue;
+        expect /= n;
         const std::string ax(1, "xyz"[d]);
-        const double sh = expect[d] > 0 ? g[ax]["mean"].get<double>() / expect[d] : 0.0;
+        const double sh = expect > 0 ? g[ax]["mean"].get<double>() / expect : 0.0;
         g[ax]["sharpness"] = sh;
         sumSharp += sh;
+        ++nSharp;
       }
-      g["sharpness_mean"] = sumSharp / 3;
+      g["sharpness_mean"] = nSharp ? sumSharp / nSharp : 0.0;
     }
     g["exemplar_columns"] = nc ? ec / nc : 0.0;
     g["exemplar_rows"] = nr ? er / nr : 0.0;
@@ -302,6 +313,7 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
     std::size_t allStrong = 0, allAligned = 0;
     constexpr int kPlaneAxes[3][2] = {{1, 2}, {0, 2}, {0, 1}};
     for (int a = 0; a < 3; ++a) {
+      if (exOf[a] < 0) continue;  // a free orientation
       const int p = kPlaneAxes[a][0], q = kPlaneAxes[a][1];
       std::vector<std::size_t> strong(n[2], 0), al(n[2], 0);
       parallelFor(n[2], [&](std::int64_t z) {
@@ -377,8 +389,10 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
     std::array<std::vector<int>, 6> matches;   // their nearest exemplar anchors
     nlohmann::json e;
     double axisSum = 0, obliqueSum = 0;
+    int axisCount = 0, obliqueCount = 0;
     for (int oi = 0; oi < 6; ++oi) {
       const Orientation& O = kOrient[oi];
+      if (exOf[O.exemplarAxis] < 0) continue;  // judged by a free orientation's exemplar: skipped
       const ExemplarLevel& E = ex[exOf[O.exemplarAxis]];
       const int M = o.samplesPerOrientation;
       nbs[oi].assign(static_cast<std::size_t>(M) * D, 0.f);
@@ -431,9 +445,10 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
       e[O.name] = sum / M;
       e[std::string(O.name) + "_kopf"] = ksum / M;
       (oi < 3 ? axisSum : obliqueSum) += sum / M;
+      ++(oi < 3 ? axisCount : obliqueCount);
     }
-    e["axes_mean"] = axisSum / 3;
-    e["oblique_mean"] = obliqueSum / 3;
+    e["axes_mean"] = axisSum / axisCount;  // at least one axis is judged
+    e["oblique_mean"] = obliqueCount ? nlohmann::json(obliqueSum / obliqueCount) : nlohmann::json(nullptr);
     energy[key] = e;
 
     // Completeness: exemplar -> nearest slice neighbourhood (all orientations pooled),
@@ -500,7 +515,8 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
       Eigen::MatrixXd Ce = covariance(erows, D);
       std::vector<float> axisRows, oblRows;
       for (int oi = 0; oi < 6; ++oi) (oi < 3 ? axisRows : oblRows).insert((oi < 3 ? axisRows : oblRows).end(), nbs[oi].begin(), nbs[oi].end());
-      spectrum[key] = {{"axes", relFrob(covariance(axisRows, D), Ce)}, {"oblique", relFrob(covariance(oblRows, D), Ce)}};
+      spectrum[key] = {{"axes", relFrob(covariance(axisRows, D), Ce)},
+                       {"oblique", oblRows.empty() ? nlohmann::json(nullptr) : nlohmann::json(relFrob(covariance(oblRows, D), Ce))}};
     }
 
     // Coverage: exemplar pixels covered by the matched neighbourhoods of axis samples.

@@ -840,6 +840,34 @@ TEST_F(Cli, SynthWarnsWhenTheExemplarsContradictAlongAnAxis) {
   EXPECT_EQ(r.err, "") << r.describe();
   c = readReport(dir_ / "xy" / "report.json")["parameters"]["axis_consistency"];
   for (const char* ax : {"x", "y", "z"}) EXPECT_DOUBLE_EQ(c.value(ax, 0.0), 1.0) << ax;
+  // `anatex metrics --axes xy` judges the xy solid by its two exemplars and leaves z free
+  r = anatex({"metrics", "--volume", "xy/solid.nii.gz", "--exemplar-x", "stripes.png", "--exemplar-y", "stripes.png",
+              "--axes", "xy", "--exemplar-size", "0", "--periodic", "--samples", "200", "--exemplar-samples", "200",
+              "--out", "mxy", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  json rep = readReport(dir_ / "mxy" / "report.json");
+  EXPECT_EQ(rep["parameters"].value("axes", ""), "xy");
+  EXPECT_TRUE(rep["figures"]["energy"]["1"].contains("x"));
+  EXPECT_FALSE(rep["figures"]["energy"]["1"].contains("z"));
+  EXPECT_FALSE(rep["figures"]["axis_aligned_edges"]["1"].contains("z"));
+  EXPECT_TRUE(rep["figures"]["gradient"]["z"].contains("sharpness"));  // z lies in the x and y slices
+  for (const char* ax : {"x", "y", "z"}) EXPECT_DOUBLE_EQ(rep["figures"]["axis_consistency"].value(ax, 0.0), 1.0) << ax;
+  // without --axes the free z still needs an exemplar, and the error says how to free it
+  r = anatex({"metrics", "--volume", "xy/solid.nii.gz", "--exemplar-x", "stripes.png", "--exemplar-y", "stripes.png",
+              "--out", "bad1", "--quiet"});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.err.find("--axes"), std::string::npos) << r.describe();
+  // an exemplar for an orientation that --axes leaves free, or a letter outside xyz: one line naming the flag
+  r = anatex({"metrics", "--volume", "xy/solid.nii.gz", "--exemplar", "stripes.png", "--exemplar-z", "stripes.png",
+              "--axes", "xy", "--out", "bad2", "--quiet"});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.err.find("--exemplar-z"), std::string::npos) << r.describe();
+  EXPECT_EQ(lines(r.err).size(), 1u) << r.describe();
+  r = anatex({"metrics", "--volume", "xy/solid.nii.gz", "--exemplar", "stripes.png", "--axes", "xw", "--out", "bad3",
+              "--quiet"});
+  EXPECT_NE(r.rc, 0);
+  EXPECT_NE(r.err.find("--axes"), std::string::npos) << r.describe();
+  for (const char* d : {"bad1", "bad2", "bad3"}) EXPECT_FALSE(fs::exists(dir_ / d)) << d;
 }
 
 TEST_F(Cli, SynthScheduleSetsTheAverage) {

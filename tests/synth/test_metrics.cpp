@@ -82,6 +82,56 @@ TEST(SynthMetrics, StackedExemplarHasZeroEnergyInItsOwnPlane) {
     EXPECT_LT(mb["gradient"][a]["sharpness"].get<double>(), 0.75 * m["gradient"][a]["sharpness"].get<double>()) << a;
 }
 
+// Only the z orientation judged (x and y free, as `anatex synth --axes z` leaves them): the
+// stack of the exemplar along z is then a perfect solid. The free slices' figures are
+// absent, the obliques judged by z's exemplar stay, and sharpness exists only for x and y
+// (z lies only in the free x and y slices).
+TEST(SynthMetrics, FreeOrientationsAreNotJudged) {
+  const int W = 40, H = 40, D = 24;
+  Image2D ex = structured(W, H);
+  Grid g;
+  g.size = {W, H, D};
+  Volume<std::uint8_t> v(g);
+  for (int z = 0; z < D; ++z)
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) v.at(x, y, z) = ex.at(x, y, 0);
+  Volume<std::uint8_t> mask(g, 0);
+  for (int z = 0; z < D; ++z)
+    for (int y = 8; y < H - 8; ++y)
+      for (int x = 8; x < W - 8; ++x) mask.at(x, y, z) = 1;
+  const MetricsOptions o = fastOptions();
+  const nlohmann::json all = computeMetrics(toSamples(v), {&ex, &ex, &ex}, o, &mask);
+  const nlohmann::json m = computeMetrics(toSamples(v), {nullptr, nullptr, &ex}, o, &mask);
+  for (const char* s : {"1", "2"}) {
+    const nlohmann::json& e = m["energy"][s];
+    EXPECT_FALSE(e.contains("x")) << s;
+    EXPECT_FALSE(e.contains("y")) << s;
+    EXPECT_FALSE(e.contains("oblique_xy")) << s;  // judged by x's exemplar
+    EXPECT_TRUE(e.contains("oblique_xz") && e.contains("oblique_yz")) << s;
+    // The mean is over the judged axis alone: the stack's z energy, about 0, where all
+    // three orientations give the x and y slices' mismatch.
+    EXPECT_LT(e["axes_mean"].get<double>(), 1e-3) << s;
+    EXPECT_GT(all["energy"][s]["axes_mean"].get<double>(), 3.0) << s;
+    EXPECT_DOUBLE_EQ(e["z"].get<double>(), all["energy"][s]["z"].get<double>()) << s;
+    // Spectrum of the z slices alone: the exemplar's own covariance, nearly.
+    EXPECT_LT(m["spectrum"][s]["axes"].get<double>(), all["spectrum"][s]["axes"].get<double>()) << s;
+    EXPECT_TRUE(m["spectrum"][s]["oblique"].is_number()) << s;
+  }
+  EXPECT_NEAR(m["gradient"]["x"]["sharpness"].get<double>(), 1.0, 0.15);
+  EXPECT_NEAR(m["gradient"]["y"]["sharpness"].get<double>(), 1.0, 0.15);
+  EXPECT_FALSE(m["gradient"]["z"].contains("sharpness"));
+  EXPECT_NEAR(m["gradient"]["sharpness_mean"].get<double>(), 1.0, 0.15);
+  EXPECT_TRUE(all["gradient"]["z"].contains("sharpness"));
+  // Edges of the z slices only.
+  EXPECT_FALSE(m["axis_aligned_edges"]["1"].contains("x"));
+  EXPECT_TRUE(m["axis_aligned_edges"]["1"].contains("z"));
+  // y alone has no oblique slice: no oblique figures, rather than made-up ones.
+  const nlohmann::json my = computeMetrics(toSamples(v), {nullptr, &ex, nullptr}, o, &mask);
+  EXPECT_TRUE(my["energy"]["1"]["oblique_mean"].is_null());
+  EXPECT_TRUE(my["spectrum"]["1"]["oblique"].is_null());
+  EXPECT_THROW(computeMetrics(toSamples(v), {nullptr, nullptr, nullptr}, o, &mask), Error);
+}
+
 // A solid of 4 x 4 x 4 blocks of constant value (plus a little noise), the blocks starting
 // at even coordinates as synthesis windows do: its differences sit on the odd edges
 // (3 -> 4, 7 -> 8, ...), and its strong edges are axis-aligned.

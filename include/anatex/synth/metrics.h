@@ -79,7 +79,14 @@ struct MetricsOptions {
   void validate() const;  // throws anatex::Error naming the flag
 };
 
-// exemplars[i]: the exemplar for slices orthogonal to axis i (may all be the same).
+// exemplars[i]: the exemplar for slices orthogonal to axis i (may all be the same), or
+// null for a free orientation (one that synthesis left unconstrained, `anatex synth
+// --axes`): its slices are not judged. Every figure then uses the judged orientations
+// only: energy and spectrum skip the axis and oblique slices whose exemplar is free
+// (oblique_mean and spectrum "oblique" are null when none is left), completeness pools
+// the judged slices against the first judged exemplar, sharpness averages the judged
+// orientations that contain each axis (no figure for an axis that lies only in free
+// ones), and axis_aligned_edges skips the free slices. At least one must be given.
 // mask: optional, solid-sized; samples only centres inside it. frames: optional,
 // solid-sized index-space frames (framesToIndexSpace).
 nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const Image2D*, 3>& exemplars,
