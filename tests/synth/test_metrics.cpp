@@ -29,23 +29,32 @@ MetricsOptions fastOptions() {
   o.annEps = 0.f;
   return o;
 }
+
+// V(x, y, z) = E(x, y): every z slice is the exemplar, D slices; and the mask of centres
+// whose neighbourhoods (spacing <= 2) stay inside the exemplar's extent.
+struct Stack {
+  Volume<std::uint8_t> volume, mask;
+};
+Stack stackAlongZ(const Image2D& ex, int D) {
+  Grid g;
+  g.size = {ex.width, ex.height, D};
+  Stack st{Volume<std::uint8_t>(g), Volume<std::uint8_t>(g, 0)};
+  for (int z = 0; z < D; ++z)
+    for (int y = 0; y < ex.height; ++y)
+      for (int x = 0; x < ex.width; ++x) {
+        st.volume.at(x, y, z) = ex.at(x, y, 0);
+        st.mask.at(x, y, z) = x >= 8 && y >= 8 && x < ex.width - 8 && y < ex.height - 8;
+      }
+  return st;
+}
 }  // namespace
 
 TEST(SynthMetrics, StackedExemplarHasZeroEnergyInItsOwnPlane) {
   const int W = 40, H = 40, D = 24;
   Image2D ex = structured(W, H);
-  // V(x, y, z) = E(x, y): every z slice is the exemplar.
-  Grid g;
-  g.size = {W, H, D};
-  Volume<std::uint8_t> v(g);
-  for (int z = 0; z < D; ++z)
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) v.at(x, y, z) = ex.at(x, y, 0);
-  // Centres whose neighbourhoods (spacing <= 2) stay inside the exemplar's extent.
-  Volume<std::uint8_t> mask(g, 0);
-  for (int z = 0; z < D; ++z)
-    for (int y = 8; y < H - 8; ++y)
-      for (int x = 8; x < W - 8; ++x) mask.at(x, y, z) = 1;
+  const Stack st = stackAlongZ(ex, D);
+  const Volume<std::uint8_t>& v = st.volume;
+  const Volume<std::uint8_t>& mask = st.mask;
   MetricsOptions o = fastOptions();
   nlohmann::json m = computeMetrics(toSamples(v), {&ex, &ex, &ex}, o, &mask);
   for (const char* s : {"1", "2"}) {
@@ -87,18 +96,10 @@ TEST(SynthMetrics, StackedExemplarHasZeroEnergyInItsOwnPlane) {
 // absent, the obliques judged by z's exemplar stay, and sharpness exists only for x and y
 // (z lies only in the free x and y slices).
 TEST(SynthMetrics, FreeOrientationsAreNotJudged) {
-  const int W = 40, H = 40, D = 24;
-  Image2D ex = structured(W, H);
-  Grid g;
-  g.size = {W, H, D};
-  Volume<std::uint8_t> v(g);
-  for (int z = 0; z < D; ++z)
-    for (int y = 0; y < H; ++y)
-      for (int x = 0; x < W; ++x) v.at(x, y, z) = ex.at(x, y, 0);
-  Volume<std::uint8_t> mask(g, 0);
-  for (int z = 0; z < D; ++z)
-    for (int y = 8; y < H - 8; ++y)
-      for (int x = 8; x < W - 8; ++x) mask.at(x, y, z) = 1;
+  Image2D ex = structured(40, 40);
+  const Stack st = stackAlongZ(ex, 24);
+  const Volume<std::uint8_t>& v = st.volume;
+  const Volume<std::uint8_t>& mask = st.mask;
   const MetricsOptions o = fastOptions();
   const nlohmann::json all = computeMetrics(toSamples(v), {&ex, &ex, &ex}, o, &mask);
   const nlohmann::json m = computeMetrics(toSamples(v), {nullptr, nullptr, &ex}, o, &mask);
