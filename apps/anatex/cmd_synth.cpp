@@ -387,17 +387,14 @@ void run(SynthCli& a) {
   // Exemplars that contradict each other along a solid axis (synth::axisConsistency):
   // warned about (even with --quiet: the solid cannot look like them), after the output
   // folder is checked, and recorded below.
-  std::array<double, 3> consistency{1, 1, 1};
-  {
-    consistency = synth::axisConsistency(prepared.pointers());
-    for (int d = 0; d < 3; ++d)
-      if (consistency[d] > synth::kInconsistentAxis)
-        std::fprintf(stderr,
-                     "anatex synth: warning: along %c the exemplars disagree (%.1fx the neighbour contrast of the "
-                     "other), so no solid can match both slice orientations there; give per-direction exemplars "
-                     "(--exemplar-x/-y/-z) or constrain fewer orientations (--axes, e.g. xy for a brick wall)\n",
-                     "xyz"[d], consistency[d]);
-  }
+  const std::array<double, 3> consistency = synth::axisConsistency(prepared.pointers());
+  for (int d = 0; d < 3; ++d)
+    if (consistency[d] > synth::kInconsistentAxis)
+      std::fprintf(stderr,
+                   "anatex synth: warning: along %c the exemplars disagree (%.1fx the neighbour contrast of the "
+                   "other), so no solid can match both slice orientations there; give per-direction exemplars "
+                   "(--exemplar-x/-y/-z) or constrain fewer orientations (--axes, e.g. xy for a brick wall)\n",
+                   "xyz"[d], consistency[d]);
   Report report("synth");
   report.setSeed(o.seed);
   auto& P = report.parameters();

@@ -227,15 +227,14 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
     // the axis imply (slice x: columns -> y, rows -> z; slice y: columns -> x, rows -> z;
     // slice z: columns -> x, rows -> y). Below 1: blur; above 1: noise or seams.
     {
-      // Each axis' two (slice orientation, exemplar direction) pairs; a free orientation
+      // Each axis' two (slice orientation, exemplar direction) pairs (kAxisSeenBy); a free orientation
       // implies nothing, and an axis that lies only in free orientations gets no figure.
-      constexpr int kAlong[3][2][2] = {{{1, 0}, {2, 0}}, {{0, 0}, {2, 1}}, {{0, 1}, {1, 1}}};  // {slice, 0 col / 1 row}
       double sumSharp = 0;
       int nSharp = 0;
       for (int d = 0; d < 3; ++d) {
         double expect = 0;
         int n = 0;
-        for (const auto& pr : kAlong[d])
+        for (const auto& pr : kAxisSeenBy[d])  // {slice, 0 col / 1 row}
           if (exOf[pr[0]] >= 0) expect += pr[1] ? rowMean[exOf[pr[0]]] : colMean[exOf[pr[0]]], ++n;
         if (n == 0) continue;
         expect /= n;

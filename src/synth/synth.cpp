@@ -1908,8 +1908,7 @@ std::array<double, 3> axisConsistency(const std::array<const Image2D*, 3>& prepa
     return n ? sum / n : 0.0;
   };
   constexpr double kFlat = 0.5;  // half a grey level: flat exemplars compare finitely
-  // the two (orientation, image direction) pairs that see each solid axis
-  constexpr int seen[3][2][2] = {{{1, 0}, {2, 0}}, {{0, 0}, {2, 1}}, {{0, 1}, {1, 1}}};
+  const auto& seen = kAxisSeenBy;  // the two (orientation, image direction) pairs per axis
   std::array<double, 3> ratio{1, 1, 1};
   for (int d = 0; d < 3; ++d) {
     const Image2D* A = prepared[seen[d][0][0]];

@@ -299,6 +299,12 @@ constexpr double kOneLevelCorrelation = 0.2;
 // largest of their correlations.
 int averageScheduleLevels(const std::array<const Image2D*, 3>& prepared, int taps, double* correlation = nullptr);
 
+// The two (slice orientation, exemplar direction) pairs that see each solid axis, by the
+// slice convention above: kAxisSeenBy[axis][k] = {orientation 0-2, 0 columns / 1 rows}
+// (x: columns of the y and z slices; y: columns of the x slices, rows of the z slices;
+// z: rows of the x and y slices). Used by axisConsistency and the metrics' sharpness.
+inline constexpr int kAxisSeenBy[3][2][2] = {{{1, 0}, {2, 0}}, {{0, 0}, {2, 1}}, {{0, 1}, {1, 1}}};
+
 // Whether the slice orientations' exemplars agree along each solid axis. Every solid
 // axis lies in two slice orientations (x: the columns of the y and z slices; y: the
 // columns of the x slices and the rows of the z slices; z: the rows of the x and y
