@@ -77,6 +77,59 @@ Eigen::MatrixXd covariance(const std::vector<float>& rows, int D) {
   return (X.transpose() * X) / std::max<double>(1, double(n) - 1);
 }
 
+// Structure-tensor line strength of one gray image (Bigun & Granlund 1987; Jaehne,
+// "Digital image processing", the coherence of the structure tensor): per pixel the
+// gradient g (central differences of the neighbours, as `gray` handles borders), the
+// tensor g g^T summed over the (4 sp + 1)^2 box around it (cut at the image border): the
+// integration scale grows with sp, so that longer lines count at the larger sp. Its
+// anisotropy a = lambda1 - lambda2 = sqrt((Jxx - Jyy)^2 + 4 Jxy^2) and trace
+// t = lambda1 + lambda2. Adds, over the pixels where keep(x, y), a to sums[0], t to
+// sums[1], and a to sums[2] where the lines run within 11.25 degrees of an image axis:
+// sums[0] / sums[1] is 1 for parallel lines and near 0 for isotropic blobs or noise,
+// weighted by contrast so that flat areas do not count; sums[2] / sums[0] is 0.25 for
+// lines of uniformly distributed directions, more where bars follow the axes.
+template <class Gray, class Keep>
+void addLineSums(int W, int H, int sp, const Gray& gray, const Keep& keep, double sums[3]) {
+  const std::size_t P = static_cast<std::size_t>(W) * H;
+  std::vector<double> jxx(P), jxy(P), jyy(P);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const double gx = gray(x + 1, y) - gray(x - 1, y), gy = gray(x, y + 1) - gray(x, y - 1);
+      const std::size_t i = static_cast<std::size_t>(y) * W + x;
+      jxx[i] = gx * gx, jxy[i] = gx * gy, jyy[i] = gy * gy;
+    }
+  // Box sums: along x, then along y (separable).
+  const int r = 2 * sp;
+  auto box = [&](std::vector<double>& img) {
+    std::vector<double> tmp(P);
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        double acc = 0;
+        for (int dx = std::max(0, x - r); dx <= std::min(W - 1, x + r); ++dx) acc += img[static_cast<std::size_t>(y) * W + dx];
+        tmp[static_cast<std::size_t>(y) * W + x] = acc;
+      }
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        double acc = 0;
+        for (int dy = std::max(0, y - r); dy <= std::min(H - 1, y + r); ++dy) acc += tmp[static_cast<std::size_t>(dy) * W + x];
+        img[static_cast<std::size_t>(y) * W + x] = acc;
+      }
+  };
+  box(jxx), box(jxy), box(jyy);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      if (!keep(x, y)) continue;
+      const std::size_t i = static_cast<std::size_t>(y) * W + x;
+      const double an = std::sqrt((jxx[i] - jyy[i]) * (jxx[i] - jyy[i]) + 4 * jxy[i] * jxy[i]);
+      sums[0] += an;
+      sums[1] += jxx[i] + jyy[i];
+      // The gradient's dominant direction, 0.5 atan2(2 Jxy, Jxx - Jyy), in [0, 90) degrees
+      // off the x axis after folding; the lines run across it, so the same test holds.
+      const double t = std::fmod(std::abs(0.5 * std::atan2(2 * jxy[i], jxx[i] - jyy[i])) * 180.0 / M_PI, 90.0);
+      if (an > 0 && std::min(t, 90.0 - t) <= 11.25) sums[2] += an;
+    }
+}
+
 }  // namespace
 
 nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const Image2D*, 3>& exemplars,
@@ -348,6 +401,76 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
     edgesAll[std::to_string(sp)] = ej;
   }
   j["axis_aligned_edges"] = edgesAll;
+
+  // ---------------------------------------------------------------- lines
+  // Oriented structure (blades, fibres): the structure-tensor line strength (addLineSums)
+  // of every slice of each judged orientation, against its exemplar's; per tap spacing
+  // (the tensor's integration box, (4 s + 1)^2).
+  // Below 1: the slices' lines are shorter or broken up (specks); above 1: streaks.
+  nlohmann::json linesAll;
+  for (int sp : o.spacings) {
+    const Index3 n = solid.size;
+    auto lum = [&](Index3 c) {
+      for (int d = 0; d < 3; ++d) c[d] = o.periodic ? ((c[d] % n[d]) + n[d]) % n[d] : std::clamp(c[d], 0, n[d] - 1);
+      const std::size_t l = (static_cast<std::size_t>(c[2]) * n[1] + c[1]) * n[0] + c[0];
+      double v = 0;
+      for (int ch = 0; ch < C; ++ch) v += solid.values[l * C + ch];
+      return v / C;
+    };
+    constexpr int kPlaneAxes[3][2] = {{1, 2}, {0, 2}, {0, 1}};
+    nlohmann::json lj;
+    double sumRatio = 0;
+    int nRatio = 0;
+    for (int a = 0; a < 3; ++a) {
+      if (exOf[a] < 0) continue;  // a free orientation
+      const FloatImage& E = prepared[exOf[a]];
+      double es[3] = {0, 0, 0};
+      addLineSums(
+          E.width, E.height, sp,
+          [&](int x, int y) {
+            x = std::clamp(x, 0, E.width - 1);
+            y = std::clamp(y, 0, E.height - 1);
+            double v = 0;
+            for (int c = 0; c < C; ++c) v += E.at(x, y, c);
+            return v / C;
+          },
+          [](int, int) { return true; }, es);
+      const int p = kPlaneAxes[a][0], q = kPlaneAxes[a][1];
+      std::vector<std::array<double, 3>> perSlice(n[a], {0.0, 0.0, 0.0});
+      parallelFor(n[a], [&](std::int64_t k) {
+        auto voxel = [&](int x, int y) {
+          Index3 c{};
+          c[a] = static_cast<int>(k), c[p] = x, c[q] = y;
+          return c;
+        };
+        double ss[3] = {0, 0, 0};
+        addLineSums(
+            n[p], n[q], sp, [&](int x, int y) { return lum(voxel(x, y)); },
+            [&](int x, int y) {
+              if (!mask) return true;
+              const Index3 c = voxel(x, y);
+              return mask->data[(static_cast<std::size_t>(c[2]) * n[1] + c[1]) * n[0] + c[0]] != 0;
+            },
+            ss);
+        perSlice[k] = {ss[0], ss[1], ss[2]};
+      });
+      double ss[3] = {0, 0, 0};
+      for (const auto& t : perSlice)  // in slice order
+        for (int i = 0; i < 3; ++i) ss[i] += t[i];
+      const double sf = ss[1] > 0 ? ss[0] / ss[1] : 0.0, ef = es[1] > 0 ? es[0] / es[1] : 0.0;
+      const double ratio = ef > 0 ? sf / ef : 0.0;
+      lj[std::string(1, "xyz"[a])] = {{"solid", sf},
+                                      {"exemplar", ef},
+                                      {"ratio", ratio},
+                                      {"solid_axis_aligned", ss[0] > 0 ? ss[2] / ss[0] : 0.0},
+                                      {"exemplar_axis_aligned", es[0] > 0 ? es[2] / es[0] : 0.0}};
+      sumRatio += ratio;
+      ++nRatio;
+    }
+    lj["ratio_mean"] = nRatio ? sumRatio / nRatio : 0.0;
+    linesAll[std::to_string(sp)] = lj;
+  }
+  j["lines"] = linesAll;
 
   // Candidate centres: inside the mask when given.
   std::vector<std::size_t> inside;

@@ -850,6 +850,8 @@ TEST_F(Cli, SynthWarnsWhenTheExemplarsContradictAlongAnAxis) {
   EXPECT_TRUE(rep["figures"]["energy"]["1"].contains("x"));
   EXPECT_FALSE(rep["figures"]["energy"]["1"].contains("z"));
   EXPECT_FALSE(rep["figures"]["axis_aligned_edges"]["1"].contains("z"));
+  EXPECT_TRUE(rep["figures"]["lines"]["1"].contains("x"));
+  EXPECT_FALSE(rep["figures"]["lines"]["1"].contains("z"));
   EXPECT_TRUE(rep["figures"]["gradient"]["z"].contains("sharpness"));  // z lies in the x and y slices
   for (const char* ax : {"x", "y", "z"}) EXPECT_DOUBLE_EQ(rep["figures"]["axis_consistency"].value(ax, 0.0), 1.0) << ax;
   // without --axes the free z still needs an exemplar, and the error says how to free it

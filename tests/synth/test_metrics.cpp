@@ -91,6 +91,42 @@ TEST(SynthMetrics, StackedExemplarHasZeroEnergyInItsOwnPlane) {
     EXPECT_LT(mb["gradient"][a]["sharpness"].get<double>(), 0.75 * m["gradient"][a]["sharpness"].get<double>()) << a;
 }
 
+// Line strength (structure tensor): parallel stripes score about 1. The stack of the
+// stripes along z has the exemplar's own figure on its z slices (the same pixels, the
+// same borders), and its x and y slices are constant along z: perfect lines, along a slice
+// axis. A solid of
+// independent noise has no lines, far below the stripes.
+TEST(SynthMetrics, LinesMeasureOrientedStructure) {
+  const int W = 40, H = 40, D = 24;
+  Image2D stripes(W, H, 1);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      stripes.at(x, y, 0) = static_cast<std::uint8_t>(std::lround(128 + 100 * std::sin(2 * M_PI * (x * 0.866 + y * 0.5) / 6)));
+  const Stack st = stackAlongZ(stripes, D);
+  MetricsOptions o = fastOptions();
+  const nlohmann::json m = computeMetrics(toSamples(st.volume), {&stripes, &stripes, &stripes}, o);
+  Volume<std::uint8_t> noise = st.volume;
+  for (std::size_t v = 0; v < noise.size(); ++v) noise.data[v] = static_cast<std::uint8_t>(uniformInt(256, 9, v));
+  const nlohmann::json mn = computeMetrics(toSamples(noise), {&stripes, &stripes, &stripes}, o);
+  for (const char* s : {"1", "2"}) {
+    const nlohmann::json& l = m["lines"][s];
+    EXPECT_GT(l["z"]["exemplar"].get<double>(), 0.9) << s;
+    EXPECT_NEAR(l["z"]["solid"].get<double>(), l["z"]["exemplar"].get<double>(), 1e-12) << s;
+    EXPECT_NEAR(l["z"]["ratio"].get<double>(), 1.0, 1e-12) << s;
+    EXPECT_GT(l["x"]["solid"].get<double>(), 0.999) << s;
+    EXPECT_GT(l["y"]["solid"].get<double>(), 0.999) << s;
+    // The stripes run at 30 degrees to the axes; the columns of the x slices along z.
+    EXPECT_LT(l["z"]["exemplar_axis_aligned"].get<double>(), 0.05) << s;
+    EXPECT_DOUBLE_EQ(l["x"]["solid_axis_aligned"].get<double>(), 1.0) << s;
+    for (const char* a : {"x", "y", "z"}) EXPECT_LT(mn["lines"][s][a]["ratio"].get<double>(), 0.5) << s << a;
+    EXPECT_LT(mn["lines"][s]["ratio_mean"].get<double>(), 0.5) << s;
+  }
+  // A free orientation has no line figure.
+  const nlohmann::json mz = computeMetrics(toSamples(st.volume), {nullptr, nullptr, &stripes}, o);
+  EXPECT_FALSE(mz["lines"]["1"].contains("x"));
+  EXPECT_NEAR(mz["lines"]["1"]["ratio_mean"].get<double>(), 1.0, 1e-12);
+}
+
 // Only the z orientation judged (x and y free, as `anatex synth --axes z` leaves them): the
 // stack of the exemplar along z is then a perfect solid. The free slices' figures are
 // absent, the obliques judged by z's exemplar stay, and sharpness exists only for x and y

@@ -33,6 +33,15 @@
 //    direction lies within 11.25 degrees of a slice axis (per slice axis and pooled), the
 //    exemplars' own fraction (0.25 for isotropic edges) and solid / exemplar: blocky,
 //    axis-aligned seams raise it above 1. Per tap spacing (Sobel taps s apart).
+//  * lines: oriented structure (blades, fibres, the layers of a bone). Per tap spacing s
+//    and judged slice orientation, the structure-tensor line strength of all its slices
+//    (central differences of the channel mean, the tensor summed over a (4s + 1)^2 box,
+//    so that lines must be longer to count at larger s;
+//    sum(lambda1 - lambda2) / sum(lambda1 + lambda2) over the slice pixels: 1 for parallel
+//    lines, near 0 for isotropic blobs or noise; Bigun & Granlund 1987), the exemplar's,
+//    and solid / exemplar (below 1: shorter or broken lines; above 1: streaks); and for
+//    both the share of the line strength within 11.25 degrees of a slice axis
+//    (*_axis_aligned: 0.25 for lines of any direction; bars along the axes raise it).
 //  * coverage: the fraction of exemplar pixels covered by the matched exemplar
 //    neighbourhoods of the axis-slice samples, and the most-covered pixel's count over
 //    the mean count (1 = perfectly uniform).
