@@ -83,7 +83,10 @@ Eigen::MatrixXd covariance(const std::vector<float>& rows, int D) {
 // tensor g g^T summed over the (4 sp + 1)^2 box around it (cut at the image border): the
 // integration scale grows with sp, so that longer lines count at the larger sp. Its
 // anisotropy a = lambda1 - lambda2 = sqrt((Jxx - Jyy)^2 + 4 Jxy^2) and trace
-// t = lambda1 + lambda2. Adds, over the pixels where keep(x, y), a to sums[0], t to
+// t = lambda1 + lambda2. A gradient counts only where keep holds at the pixel and its four
+// neighbours (keep is called with coordinates one outside the image, and must handle them
+// as gray does), so that a mask's border is no line. Adds, over the pixels where
+// keep(x, y), a to sums[0], t to
 // sums[1], and a to sums[2] where the lines run within 11.25 degrees of an image axis:
 // sums[0] / sums[1] is 1 for parallel lines and near 0 for isotropic blobs or noise,
 // weighted by contrast so that flat areas do not count; sums[2] / sums[0] is 0.25 for
@@ -94,8 +97,12 @@ void addLineSums(int W, int H, int sp, const Gray& gray, const Keep& keep, doubl
   std::vector<double> jxx(P), jxy(P), jyy(P);
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
-      const double gx = gray(x + 1, y) - gray(x - 1, y), gy = gray(x, y + 1) - gray(x, y - 1);
       const std::size_t i = static_cast<std::size_t>(y) * W + x;
+      if (!keep(x, y) || !keep(x - 1, y) || !keep(x + 1, y) || !keep(x, y - 1) || !keep(x, y + 1)) {
+        jxx[i] = jxy[i] = jyy[i] = 0;
+        continue;
+      }
+      const double gx = gray(x + 1, y) - gray(x - 1, y), gy = gray(x, y + 1) - gray(x, y - 1);
       jxx[i] = gx * gx, jxy[i] = gx * gy, jyy[i] = gy * gy;
     }
   // Box sums: along x, then along y (separable).
@@ -410,9 +417,12 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
   nlohmann::json linesAll;
   for (int sp : o.spacings) {
     const Index3 n = solid.size;
-    auto lum = [&](Index3 c) {
+    auto linear = [&](Index3 c) {  // wrapped when periodic, else clamped
       for (int d = 0; d < 3; ++d) c[d] = o.periodic ? ((c[d] % n[d]) + n[d]) % n[d] : std::clamp(c[d], 0, n[d] - 1);
-      const std::size_t l = (static_cast<std::size_t>(c[2]) * n[1] + c[1]) * n[0] + c[0];
+      return (static_cast<std::size_t>(c[2]) * n[1] + c[1]) * n[0] + c[0];
+    };
+    auto lum = [&](Index3 c) {
+      const std::size_t l = linear(c);
       double v = 0;
       for (int ch = 0; ch < C; ++ch) v += solid.values[l * C + ch];
       return v / C;
@@ -446,11 +456,7 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
         double ss[3] = {0, 0, 0};
         addLineSums(
             n[p], n[q], sp, [&](int x, int y) { return lum(voxel(x, y)); },
-            [&](int x, int y) {
-              if (!mask) return true;
-              const Index3 c = voxel(x, y);
-              return mask->data[(static_cast<std::size_t>(c[2]) * n[1] + c[1]) * n[0] + c[0]] != 0;
-            },
+            [&](int x, int y) { return !mask || mask->data[linear(voxel(x, y))] != 0; },
             ss);
         perSlice[k] = {ss[0], ss[1], ss[2]};
       });

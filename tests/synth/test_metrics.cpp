@@ -94,7 +94,7 @@ TEST(SynthMetrics, StackedExemplarHasZeroEnergyInItsOwnPlane) {
 // Line strength (structure tensor): parallel stripes score about 1. The stack of the
 // stripes along z has the exemplar's own figure on its z slices (the same pixels, the
 // same borders), and its x and y slices are constant along z: perfect lines, along a slice
-// axis. A solid of
+// axis; with a mask, its border does not count. A solid of
 // independent noise has no lines, far below the stripes.
 TEST(SynthMetrics, LinesMeasureOrientedStructure) {
   const int W = 40, H = 40, D = 24;
@@ -120,6 +120,15 @@ TEST(SynthMetrics, LinesMeasureOrientedStructure) {
     EXPECT_DOUBLE_EQ(l["x"]["solid_axis_aligned"].get<double>(), 1.0) << s;
     for (const char* a : {"x", "y", "z"}) EXPECT_LT(mn["lines"][s][a]["ratio"].get<double>(), 0.5) << s << a;
     EXPECT_LT(mn["lines"][s]["ratio_mean"].get<double>(), 0.5) << s;
+  }
+  // Inside a mask, with zeros outside it: the mask's straight border is no line.
+  Volume<std::uint8_t> cut = st.volume;
+  for (std::size_t v = 0; v < cut.size(); ++v)
+    if (!st.mask.data[v]) cut.data[v] = 0;
+  const nlohmann::json mm = computeMetrics(toSamples(cut), {&stripes, &stripes, &stripes}, o, &st.mask);
+  for (const char* s : {"1", "2"}) {
+    EXPECT_LT(mm["lines"][s]["z"]["solid_axis_aligned"].get<double>(), 0.05) << s;
+    EXPECT_NEAR(mm["lines"][s]["z"]["ratio"].get<double>(), 1.0, 0.02) << s;
   }
   // A free orientation has no line figure.
   const nlohmann::json mz = computeMetrics(toSamples(st.volume), {nullptr, nullptr, &stripes}, o);

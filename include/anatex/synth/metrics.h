@@ -34,7 +34,8 @@
 //    exemplars' own fraction (0.25 for isotropic edges) and solid / exemplar: blocky,
 //    axis-aligned seams raise it above 1. Per tap spacing (Sobel taps s apart).
 //  * lines: oriented structure (blades, fibres, the layers of a bone). Per tap spacing s
-//    and judged slice orientation, the structure-tensor line strength of all its slices
+//    and judged slice orientation, the structure-tensor line strength of all its axis
+//    slices (inside the mask, gradients across its border left out; not in local frames)
 //    (central differences of the channel mean, the tensor summed over a (4s + 1)^2 box,
 //    so that lines must be longer to count at larger s;
 //    sum(lambda1 - lambda2) / sum(lambda1 + lambda2) over the slice pixels: 1 for parallel
