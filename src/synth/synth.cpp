@@ -467,12 +467,17 @@ class Engine {
     float buf[9];
     const float* M = frameFor(a, c, buf);
     if (!M) {
+      // Axis-aligned: the window's voxel offsets are (wrapped or clamped) column offsets
+      // along p plus row offsets along q, computed once per window (taps <= 32, validate()).
+      const std::size_t stride[3] = {1, static_cast<std::size_t>(S_.d[0]), static_cast<std::size_t>(S_.d[0]) * S_.d[1]};
+      std::size_t colOff[32], rowOff[32];
+      for (int t = 0; t < N; ++t) colOff[t] = static_cast<std::size_t>(wrapOrClamp(c[p] + t - h, p)) * stride[p];
+      for (int b = 0; b < N; ++b) rowOff[b] = static_cast<std::size_t>(wrapOrClamp(c[q] + b - h, q)) * stride[q];
+      const std::size_t base = static_cast<std::size_t>(c[a]) * stride[a];
+      const float* val = S_.val.data();
       for (int b = 0; b < N; ++b)
         for (int t = 0; t < N; ++t) {
-          Index3 v = c;
-          v[p] = wrapOrClamp(c[p] + t - h, p);
-          v[q] = wrapOrClamp(c[q] + b - h, q);
-          const float* src = &S_.val[lin(v[0], v[1], v[2]) * C];
+          const float* src = val + (base + rowOff[b] + colOff[t]) * C;
           for (int ch = 0; ch < C; ++ch) *out++ = src[ch];
         }
       return;
