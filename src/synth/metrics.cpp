@@ -86,11 +86,11 @@ Eigen::MatrixXd covariance(const std::vector<float>& rows, int D) {
 // t = lambda1 + lambda2. A gradient counts only where keep holds at the pixel and its four
 // neighbours (keep is called with coordinates one outside the image, and must handle them
 // as gray does), so that a mask's border is no line. Adds, over the pixels where
-// keep(x, y), a to sums[0], t to
-// sums[1], and a to sums[2] where the lines run within 11.25 degrees of an image axis:
-// sums[0] / sums[1] is 1 for parallel lines and near 0 for isotropic blobs or noise,
-// weighted by contrast so that flat areas do not count; sums[2] / sums[0] is 0.25 for
-// lines of uniformly distributed directions, more where bars follow the axes.
+// keep(x, y), a to sums[0], t to sums[1], and a to sums[2] where the lines run within
+// 11.25 degrees of an image axis: sums[0] / sums[1] is 1 for parallel lines and near 0
+// for isotropic blobs or noise, weighted by contrast so that flat areas do not count;
+// sums[2] / sums[0] is 0.25 for lines of uniformly distributed directions, more where
+// bars follow the axes.
 template <class Gray, class Keep>
 void addLineSums(int W, int H, int sp, const Gray& gray, const Keep& keep, double sums[3]) {
   const std::size_t P = static_cast<std::size_t>(W) * H;
@@ -327,6 +327,26 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
   // exemplars' 80th percentile), the fraction whose direction lies within 11.25 degrees of
   // a slice axis (0.25 for uniformly distributed directions). At each tap spacing s (the
   // Sobel taps s apart), so that the borders of large blocks count at s = 2, 4.
+  // The channel mean of an exemplar pixel (clamped at its border) and of a solid voxel
+  // (wrapped when periodic, else clamped), for the edge and line figures.
+  auto exemplarLum = [C](const FloatImage& E, int x, int y) {
+    x = std::clamp(x, 0, E.width - 1);
+    y = std::clamp(y, 0, E.height - 1);
+    double v = 0;
+    for (int c = 0; c < C; ++c) v += E.at(x, y, c);
+    return v / C;
+  };
+  const Index3 n = solid.size;
+  auto voxelIndex = [&](Index3 c) {
+    for (int d = 0; d < 3; ++d) c[d] = o.periodic ? ((c[d] % n[d]) + n[d]) % n[d] : std::clamp(c[d], 0, n[d] - 1);
+    return (static_cast<std::size_t>(c[2]) * n[1] + c[1]) * n[0] + c[0];
+  };
+  auto voxelLum = [&](const Index3& c) {
+    const std::size_t l = voxelIndex(c);
+    double v = 0;
+    for (int ch = 0; ch < C; ++ch) v += solid.values[l * C + ch];
+    return v / C;
+  };
   nlohmann::json edgesAll;
   for (int sp : o.spacings) {
     auto aligned = [](double gx, double gy) {
@@ -336,13 +356,7 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
     std::vector<double> emag;
     std::vector<std::pair<double, bool>> eedges;
     for (const FloatImage& E : prepared) {
-      auto gray = [&](int x, int y) {
-        x = std::clamp(x, 0, E.width - 1);
-        y = std::clamp(y, 0, E.height - 1);
-        double v = 0;
-        for (int c = 0; c < C; ++c) v += E.at(x, y, c);
-        return v / C;
-      };
+      auto gray = [&](int x, int y) { return exemplarLum(E, x, y); };
       for (int y = 0; y < E.height; ++y)
         for (int x = 0; x < E.width; ++x) {
           double gx = (gray(x + sp, y - sp) + 2 * gray(x + sp, y) + gray(x + sp, y + sp)) -
@@ -360,20 +374,11 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
     std::size_t eStrong = 0, eAligned = 0;
     for (auto& [m, al] : eedges)
       if (m >= thr && m > 0) ++eStrong, eAligned += al;
-    const Index3 n = solid.size;
-    auto at = [&](Index3 c) {
-      for (int d = 0; d < 3; ++d) c[d] = o.periodic ? ((c[d] % n[d]) + n[d]) % n[d] : std::clamp(c[d], 0, n[d] - 1);
-      const std::size_t l = (static_cast<std::size_t>(c[2]) * n[1] + c[1]) * n[0] + c[0];
-      double v = 0;
-      for (int ch = 0; ch < C; ++ch) v += solid.values[l * C + ch];
-      return v / C;
-    };
     nlohmann::json ej;
     std::size_t allStrong = 0, allAligned = 0;
-    constexpr int kPlaneAxes[3][2] = {{1, 2}, {0, 2}, {0, 1}};
     for (int a = 0; a < 3; ++a) {
       if (exOf[a] < 0) continue;  // a free orientation
-      const int p = kPlaneAxes[a][0], q = kPlaneAxes[a][1];
+      const int p = kSlicePlane[a][0], q = kSlicePlane[a][1];
       std::vector<std::size_t> strong(n[2], 0), al(n[2], 0);
       parallelFor(n[2], [&](std::int64_t z) {
         for (int y = 0; y < n[1]; ++y)
@@ -384,7 +389,7 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
               Index3 u = c;
               u[p] += dp * sp;
               u[q] += dq * sp;
-              return at(u);
+              return voxelLum(u);
             };
             double gp = (g(1, -1) + 2 * g(1, 0) + g(1, 1)) - (g(-1, -1) + 2 * g(-1, 0) + g(-1, 1));
             double gq = (g(-1, 1) + 2 * g(0, 1) + g(1, 1)) - (g(-1, -1) + 2 * g(0, -1) + g(1, -1));
@@ -416,18 +421,6 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
   // Below 1: the slices' lines are shorter or broken up (specks); above 1: streaks.
   nlohmann::json linesAll;
   for (int sp : o.spacings) {
-    const Index3 n = solid.size;
-    auto linear = [&](Index3 c) {  // wrapped when periodic, else clamped
-      for (int d = 0; d < 3; ++d) c[d] = o.periodic ? ((c[d] % n[d]) + n[d]) % n[d] : std::clamp(c[d], 0, n[d] - 1);
-      return (static_cast<std::size_t>(c[2]) * n[1] + c[1]) * n[0] + c[0];
-    };
-    auto lum = [&](Index3 c) {
-      const std::size_t l = linear(c);
-      double v = 0;
-      for (int ch = 0; ch < C; ++ch) v += solid.values[l * C + ch];
-      return v / C;
-    };
-    constexpr int kPlaneAxes[3][2] = {{1, 2}, {0, 2}, {0, 1}};
     nlohmann::json lj;
     double sumRatio = 0;
     int nRatio = 0;
@@ -436,16 +429,8 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
       const FloatImage& E = prepared[exOf[a]];
       double es[3] = {0, 0, 0};
       addLineSums(
-          E.width, E.height, sp,
-          [&](int x, int y) {
-            x = std::clamp(x, 0, E.width - 1);
-            y = std::clamp(y, 0, E.height - 1);
-            double v = 0;
-            for (int c = 0; c < C; ++c) v += E.at(x, y, c);
-            return v / C;
-          },
-          [](int, int) { return true; }, es);
-      const int p = kPlaneAxes[a][0], q = kPlaneAxes[a][1];
+          E.width, E.height, sp, [&](int x, int y) { return exemplarLum(E, x, y); }, [](int, int) { return true; }, es);
+      const int p = kSlicePlane[a][0], q = kSlicePlane[a][1];
       std::vector<std::array<double, 3>> perSlice(n[a], {0.0, 0.0, 0.0});
       parallelFor(n[a], [&](std::int64_t k) {
         auto voxel = [&](int x, int y) {
@@ -455,8 +440,8 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
         };
         double ss[3] = {0, 0, 0};
         addLineSums(
-            n[p], n[q], sp, [&](int x, int y) { return lum(voxel(x, y)); },
-            [&](int x, int y) { return !mask || mask->data[linear(voxel(x, y))] != 0; },
+            n[p], n[q], sp, [&](int x, int y) { return voxelLum(voxel(x, y)); },
+            [&](int x, int y) { return !mask || mask->data[voxelIndex(voxel(x, y))] != 0; },
             ss);
         perSlice[k] = {ss[0], ss[1], ss[2]};
       });

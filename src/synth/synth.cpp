@@ -156,7 +156,7 @@ nlohmann::json SynthResult::toJson() const {
 
 namespace {
 
-constexpr int kPlane[3][2] = {{1, 2}, {0, 2}, {0, 1}};  // in-plane axes (columns, rows) per slice axis
+constexpr const auto& kPlane = kSlicePlane;  // in-plane axes (columns, rows) per slice axis
 
 struct Prepared {  // one distinct exemplar, all levels (index 0 = coarsest)
   std::vector<ExemplarLevel> level;

@@ -299,6 +299,10 @@ constexpr double kOneLevelCorrelation = 0.2;
 // largest of their correlations.
 int averageScheduleLevels(const std::array<const Image2D*, 3>& prepared, int taps, double* correlation = nullptr);
 
+// The in-plane axes of each slice orientation, by the slice convention above:
+// kSlicePlane[orientation] = {the axis of exemplar columns, the axis of exemplar rows}.
+inline constexpr int kSlicePlane[3][2] = {{1, 2}, {0, 2}, {0, 1}};
+
 // The two (slice orientation, exemplar direction) pairs that see each solid axis, by the
 // slice convention above: kAxisSeenBy[axis][k] = {orientation 0-2, 0 columns / 1 rows}
 // (x: columns of the y and z slices; y: columns of the x slices, rows of the z slices;
