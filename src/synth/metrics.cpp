@@ -338,7 +338,7 @@ nlohmann::json computeMetrics(const SolidSamples& solid, const std::array<const 
   };
   const Index3 n = solid.size;
   auto voxelIndex = [&](Index3 c) {
-    for (int d = 0; d < 3; ++d) c[d] = o.periodic ? ((c[d] % n[d]) + n[d]) % n[d] : std::clamp(c[d], 0, n[d] - 1);
+    for (int d = 0; d < 3; ++d) c[d] = wrapOrClampIndex(c[d], n[d], o.periodic);
     return (static_cast<std::size_t>(c[2]) * n[1] + c[1]) * n[0] + c[0];
   };
   auto voxelLum = [&](const Index3& c) {

@@ -377,11 +377,7 @@ class Engine {
   }
   std::size_t voxelCount() const { return static_cast<std::size_t>(S_.d[0]) * S_.d[1] * S_.d[2]; }
   // Periodic wrap or bounded clamp of coordinate c along dimension dim.
-  int wrapOrClamp(int c, int dim) const {
-    const int n = S_.d[dim];
-    if (o_.periodic) return ((c % n) + n) % n;
-    return std::clamp(c, 0, n - 1);
-  }
+  int wrapOrClamp(int c, int dim) const { return wrapOrClampIndex(c, S_.d[dim], o_.periodic); }
   int half() const { return o_.taps / 2; }
   int st() const { return o_.step; }
   // Centre slots per in-plane dimension (centres every step() voxels).
@@ -892,7 +888,6 @@ class Engine {
     const std::size_t V = voxelCount();
     const float* k = kBinomial5;
     const int NB = std::max(1, o_.bands);
-    auto wrap = [&](int c, int d) { return o_.periodic ? ((c % n[d]) + n[d]) % n[d] : std::clamp(c, 0, n[d] - 1); };
     // One pass of the binomial along axis d, taps dl apart (rows of x are contiguous).
     auto pass = [&](const std::vector<float>& src, std::vector<float>& dst, int d, int dl) {
       parallelFor(static_cast<std::int64_t>(n[1]) * n[2], [&](std::int64_t row) {
@@ -905,14 +900,14 @@ class Engine {
             if (x >= 2 * dl && x + 2 * dl < n[0]) {
               for (int t = -2; t <= 2; ++t) acc += k[t + 2] * r[x + t * dl];
             } else {
-              for (int t = -2; t <= 2; ++t) acc += k[t + 2] * r[wrap(x + t * dl, 0)];
+              for (int t = -2; t <= 2; ++t) acc += k[t + 2] * r[wrapOrClamp(x + t * dl, 0)];
             }
             o[x] = acc;
           }
         } else {
           const float* r[5];
           for (int t = -2; t <= 2; ++t)
-            r[t + 2] = src.data() + (d == 1 ? lin(0, wrap(y + t * dl, 1), z) : lin(0, y, wrap(z + t * dl, 2)));
+            r[t + 2] = src.data() + (d == 1 ? lin(0, wrapOrClamp(y + t * dl, 1), z) : lin(0, y, wrapOrClamp(z + t * dl, 2)));
           for (int x = 0; x < n[0]; ++x)
             o[x] = k[0] * r[0][x] + k[1] * r[1][x] + k[2] * r[2][x] + k[3] * r[3][x] + k[4] * r[4][x];
         }

@@ -58,6 +58,12 @@ FloatImage pyramidDown(const FloatImage& img);
 // inside): negative inside, positive outside (exact 2-D EDT, Felzenszwalb & Huttenlocher 2012).
 FloatImage signedDistance(const Image2D& mask);
 
+// Index c along an axis of n voxels: wrapped when periodic, else clamped to 0..n-1. The
+// one boundary rule of synthesis and metrics for reading a solid.
+inline int wrapOrClampIndex(int c, int n, bool periodic) {
+  return periodic ? ((c % n) + n) % n : std::clamp(c, 0, n - 1);
+}
+
 // Trilinear sample of all `channels` of a solid at continuous voxel position p (voxel
 // centres at integer indices): values are x-fastest, channels interleaved,
 // ((z * dims[1] + y) * dims[0] + x) * channels + c. Corners wrap when periodic, else
@@ -65,7 +71,7 @@ FloatImage signedDistance(const Image2D& mask);
 // (oblique slices) share it, so both read a solid alike.
 inline void sampleTrilinear(const float* values, const int dims[3], int channels, bool periodic, const double p[3],
                             float* out) {
-  auto wrap = [&](int c, int n) { return periodic ? ((c % n) + n) % n : std::clamp(c, 0, n - 1); };
+  auto wrap = [&](int c, int n) { return wrapOrClampIndex(c, n, periodic); };
   int i0[3];
   double f[3];
   for (int d = 0; d < 3; ++d) {
