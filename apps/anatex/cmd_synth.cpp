@@ -442,6 +442,7 @@ void run(SynthCli& a) {
   P["upsample_penalty"] = o.upsamplePenalty;
   P["upsample_average"] = o.upsampleAverage;
   P["lattice_jitter"] = a.latticeJitter;
+  P["symmetric_footprint"] = o.symmetricFootprint;
   P["colour_histogram"] = o.colourHistogramWeight;
   P["index_histogram"] = o.indexHistogramWeight;
   P["histogram_transfer"] = o.histogramTransfer;
@@ -559,6 +560,9 @@ void registerSynth(CLI::App& app) {
                   "Shift the centre lattice after the first step of every level: none, iteration (one offset "
                   "per axis) or slice (one per slice)")
       ->capture_default_str();
+  sub->add_flag("--symmetric-footprint", a->o.symmetricFootprint,
+                "Optimisation: an even window's matches propose taps -N/2 .. N/2, the ends at half weight (no "
+                "lattice seams with flat weights)");
   sub->add_option("--mode-steps", a->o.modeSteps, "Mean-shift steps of the discrete solver")->capture_default_str();
   sub->add_option("--mode-bandwidth", a->o.modeBandwidth, "Mean-shift bandwidth (x spread)")->capture_default_str();
   sub->add_option("--colour-histogram", a->o.colourHistogramWeight, "Colour histogram re-weighting lambda")
@@ -614,7 +618,7 @@ void registerSynth(CLI::App& app) {
         "--no-colour-transfer", "--across-weight"}},
       {"Variants measured, not default (docs/synthesis.md)",
        {"--final-blend", "--final-blend-where", "--final-blend-cap", "--upsample-penalty", "--upsample-average",
-        "--lattice-jitter", "--mode-steps", "--mode-bandwidth"}}};
+        "--lattice-jitter", "--symmetric-footprint", "--mode-steps", "--mode-bandwidth"}}};
   for (const auto& [name, flags] : groups)
     for (const char* f : flags) sub->get_option(f)->group(name);
   a->app = sub;

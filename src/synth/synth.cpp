@@ -1045,11 +1045,17 @@ class Engine {
         for (float& x : w[a]) x *= static_cast<float>(o_.axisWeights[a]);
     }
     const bool framed = this->framed();
-    // Per-tap falloff factor (--patch-falloff), separable: fall[t] * fall[b].
-    float fall[32];
-    for (int t = 0; t < N; ++t) {
-      const double d = t - h + 0.5, sg = o_.patchFalloff * N;
+    // Per-tap falloff factor (--patch-falloff), separable: fall[t] * fall[b], for the
+    // footprint's taps t = 0 .. NF - 1 at offsets t - h from the centre: the window's N
+    // taps, or with --symmetric-footprint N + 1, the end taps at half weight and the
+    // falloff centred on the centre voxel instead of the window's middle (N is even).
+    const bool symmetric = o_.symmetricFootprint;
+    const int NF = symmetric ? N + 1 : N;
+    float fall[33];
+    for (int t = 0; t < NF; ++t) {
+      const double d = symmetric ? t - h : t - h + 0.5, sg = o_.patchFalloff * N;
       fall[t] = o_.patchFalloff > 0 ? static_cast<float>(std::exp(-d * d / (2 * sg * sg))) : 1.f;
+      if (symmetric && (t == 0 || t == N)) fall[t] *= 0.5f;
     }
     if (framed && o_.solver == Solver::Best && pass_ == Pass::Solver && scatterFits()) {
       optimiseFramedBest(factors, w);
@@ -1095,9 +1101,9 @@ class Engine {
           if (!framed) {
             // The centres covering v in this slice: offsets t (columns) and b (rows) whose
             // centre coordinate is a valid centre, with that coordinate / step.
-            int nP = 0, nQ = 0, tP[32], iP[32], bQ[32], iQ[32];
+            int nP = 0, nQ = 0, tP[33], iP[33], bQ[33], iQ[33];
             const int offP = latOff(lat_, a, v[a], 0), offQ = latOff(lat_, a, v[a], 1);
-            for (int t = 0; t < N; ++t) {
+            for (int t = 0; t < NF; ++t) {
               int cp = v[p] - (t - h);
               if (o_.periodic) cp = ((cp % n[p]) + n[p]) % n[p];
               if (inPlaneRange(cp, p, offP)) tP[nP] = t, iP[nP++] = (cp - offP) / st();
@@ -1117,6 +1123,7 @@ class Engine {
                 int id = matchA[s];
                 if (id < 0) continue;
                 int ex0 = E.anchorX(id) + t - h, ey0 = E.anchorY(id) + b - h;
+                if (ex0 >= E.image.width || ey0 >= E.image.height) continue;  // a footprint tap past the exemplar
                 std::size_t px = static_cast<std::size_t>(ey0) * E.image.width + ex0;
                 if (!pixelAllowed(E, stV, px)) continue;
                 float wt = wA[s] * (fac ? (*fac)[px] : 1.f) * fall[t] * fall[b];

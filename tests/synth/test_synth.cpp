@@ -615,6 +615,52 @@ TEST(SynthEngine, DefaultHasNoLatticeAlignedSeams) {
   EXPECT_LT(def["spectrum"]["1"]["axes"].get<double>(), old["spectrum"]["1"]["axes"].get<double>());
 }
 
+// The symmetric footprint (--symmetric-footprint, docs/synthesis.md "Round 9"): with flat
+// weights, where the even window's footprint leaves lattice seams (the test above), the
+// N + 1 tap footprint with half-weight ends leaves none: the parity ratio near 1, far below
+// the plain footprint's. The same bytes at one and two threads (periodic and bounded), the
+// histogram kept, and with the default start falloff it changes the solid.
+TEST(SynthEngine, SymmetricFootprintLeavesNoLatticeSeamsWithFlatWeights) {
+  Exemplar ex;
+  ex.image = cellExemplar(64, 64, 5);
+  MetricsOptions mo;
+  mo.exemplarSize = 0;
+  mo.spacings = {1, 2};
+  mo.samplesPerOrientation = 400;
+  mo.exemplarSamples = 200;
+  mo.periodic = true;
+  SynthOptions flat = smallOptions(32, true);
+  flat.iterations = {4, 3};
+  flat.startFalloff = 0;
+  SynthOptions sym = flat;
+  sym.symmetricFootprint = true;
+  auto parity = [&](const SynthOptions& opt) {
+    SynthResult r = synthesize(ex, opt);
+    return computeMetrics(toSamples(r.gray), {&ex.image, &ex.image, &ex.image}, mo)["gradient"]["parity_worst"]
+        .get<double>();
+  };
+  const double pFlat = parity(flat), pSym = parity(sym);
+  std::printf("parity flat %.3f, flat with the symmetric footprint %.3f\n", pFlat, pSym);
+  EXPECT_GT(pFlat, 1.6);
+  EXPECT_LT(pSym, 1.2);
+  Exemplar rgb;
+  rgb.image = blobExemplar(48, 48, 3);
+  SynthOptions o = smallOptions(32, true);
+  o.symmetricFootprint = true;
+  SynthOptions bounded = o;
+  bounded.periodic = false;
+  bounded.levels = 1;
+  bounded.iterations = {4};
+  for (const SynthOptions& s : {o, bounded}) {
+    auto [a, b] = atOneAndTwoThreads(rgb, s);
+    EXPECT_TRUE(a.rgb.data == b.rgb.data);
+    expectHistogramOf(a, rgb);
+    SynthOptions plain = s;
+    plain.symmetricFootprint = false;
+    EXPECT_FALSE(synthesize(rgb, plain).rgb.data == a.rgb.data);
+  }
+}
+
 // The start falloff and the axis balance are deterministic across thread counts and keep
 // the histogram (with the vote solver too), and each changes the solid.
 TEST(SynthEngine, StartFalloffAndAxisBalanceAreDeterministic) {

@@ -234,6 +234,18 @@ struct SynthOptions {
   // with guidance frames the lattice stays fixed. Needs --step >= 2. Note that
   // gradient.parity_ratio (metrics.h) assumes the unshifted lattice.
   LatticeJitter latticeJitter = LatticeJitter::None;
+  // --symmetric-footprint (default off; docs/synthesis.md, "Round 9"): in the
+  // optimisation, each match of an N x N window (N is even) proposes values for N + 1 taps per
+  // in-plane dimension, offsets -N/2 .. +N/2 from its centre (the exemplar pixels beyond
+  // the window's last tap, where the exemplar has them), the two end taps at half weight,
+  // and the falloff (--patch-falloff, --start-falloff) centred on the centre voxel. With
+  // an even window on the step-2 lattice, windows start on even and end on odd voxels,
+  // so all flat-weight window borders lie between voxels 2k + 1 and 2k + 2 and the voxels
+  // 2k, 2k + 1 share one set of proposals: the lattice seams that gradient.parity_ratio
+  // measures. The symmetric footprint gives even and odd voxels the same total weight
+  // and puts borders on both sides, so flat weights no longer leave them. Axis-aligned
+  // (gather) path only, as --lattice-jitter.
+  bool symmetricFootprint = false;
   double colourHistogramWeight = 1.0;  // --colour-histogram: lambda_c (0: off)
   double indexHistogramWeight = 4.0;   // --index-histogram: lambda_i (0: off)
   int histogramBins = 16;              // colour histogram bins per channel
