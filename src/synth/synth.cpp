@@ -1072,6 +1072,10 @@ class Engine {
       ids.resize(kMax);
       axs.resize(kMax);
       std::vector<double> mean(C);
+      // The weighted mean alone (Solver::Average, Pass::Average) sums the proposals as they
+      // come, in the order the other solvers store them: the same sums, no stores.
+      const bool meanOnly = (o_.solver == Solver::Average && pass_ == Pass::Solver) || pass_ == Pass::Average;
+      double wsum = 0;
       for (int x = 0; x < n[0]; ++x) {
         const Index3 v{x, y, z};
         const std::size_t lv = lin(x, y, z);
@@ -1082,11 +1086,19 @@ class Engine {
           continue;
         }
         int m = 0;
+        wsum = 0;
+        std::fill(mean.begin(), mean.end(), 0.0);
         const float stV = g_.transitionValue ? g_.transitionValue->data[finestVoxel(v)] : 0.f;
         // id: (distinct exemplar, pixel) of the proposal, for Solver::Vote.
         int curAxis = 0;
         auto push = [&](const float* px, float wt, std::int64_t id) {
           if (m >= kMax) return;
+          if (meanOnly) {
+            wsum += wt;
+            for (int ch = 0; ch < C; ++ch) mean[ch] += double(wt) * px[ch];
+            ++m;
+            return;
+          }
           for (int ch = 0; ch < C; ++ch) vals[static_cast<std::size_t>(m) * C + ch] = px[ch];
           ids[m] = id;
           axs[m] = static_cast<std::uint8_t>(curAxis);
@@ -1136,6 +1148,10 @@ class Engine {
         }
         if (m == 0) {
           for (int ch = 0; ch < C; ++ch) dst[ch] = old[ch];
+          continue;
+        }
+        if (meanOnly) {
+          for (int ch = 0; ch < C; ++ch) dst[ch] = static_cast<float>(mean[ch] / wsum);
           continue;
         }
         if (pass_ == Pass::AxisBlend) {
@@ -1235,8 +1251,6 @@ class Engine {
           for (int ch = 0; ch < C; ++ch) dst[ch] = vals[static_cast<std::size_t>(bestI) * C + ch];
           continue;
         }
-        double wsum = 0;
-        std::fill(mean.begin(), mean.end(), 0.0);
         for (int i = 0; i < m; ++i) {
           wsum += wts[i];
           for (int ch = 0; ch < C; ++ch) mean[ch] += double(wts[i]) * vals[static_cast<std::size_t>(i) * C + ch];
