@@ -577,6 +577,27 @@ Image2D cellExemplar(int w, int h, std::uint64_t seed) {
     for (int x = 0; x < w; ++x) img.at(x, y, 0) = static_cast<std::uint8_t>(std::clamp(v[y * w + x], 0.f, 255.f));
   return img;
 }
+
+// The seam tests' case: a 32^3 periodic solid (iterations 4 3) of a 64 x 64 cell
+// exemplar, and its `anatex metrics` figures at tap spacings 1 and 2.
+struct SeamCase {
+  Exemplar ex;
+  MetricsOptions mo;
+  SynthOptions o = smallOptions(32, true);
+  SeamCase() {
+    ex.image = cellExemplar(64, 64, 5);
+    mo.exemplarSize = 0;
+    mo.spacings = {1, 2};
+    mo.samplesPerOrientation = 400;
+    mo.exemplarSamples = 200;
+    mo.periodic = true;
+    o.iterations = {4, 3};
+  }
+  nlohmann::json figures(const SynthOptions& opt) const {
+    SynthResult r = synthesize(ex, opt);
+    return computeMetrics(toSamples(r.gray), {&ex.image, &ex.image, &ex.image}, mo);
+  }
+};
 }  // namespace
 
 // The default (--start-falloff 0.15 in the first iterations of each level) leaves no seams
@@ -586,24 +607,11 @@ Image2D cellExemplar(int w, int h, std::uint64_t seed) {
 // flat-weight solver of before (--start-falloff 0) shows both on this exemplar, which
 // makes sure that the statistic sees seams.
 TEST(SynthEngine, DefaultHasNoLatticeAlignedSeams) {
-  Exemplar ex;
-  ex.image = cellExemplar(64, 64, 5);
-  MetricsOptions mo;
-  mo.exemplarSize = 0;
-  mo.spacings = {1, 2};
-  mo.samplesPerOrientation = 400;
-  mo.exemplarSamples = 200;
-  mo.periodic = true;
-  SynthOptions o = smallOptions(32, true);
-  o.iterations = {4, 3};
-  auto figures = [&](const SynthOptions& opt) {
-    SynthResult r = synthesize(ex, opt);
-    return computeMetrics(toSamples(r.gray), {&ex.image, &ex.image, &ex.image}, mo);
-  };
-  nlohmann::json def = figures(o);
-  SynthOptions flat = o;
+  const SeamCase c;
+  nlohmann::json def = c.figures(c.o);
+  SynthOptions flat = c.o;
   flat.startFalloff = 0;
-  nlohmann::json old = figures(flat);
+  nlohmann::json old = c.figures(flat);
   const double pDef = def["gradient"]["parity_worst"].get<double>(), pOld = old["gradient"]["parity_worst"].get<double>();
   const double aDef = def["axis_aligned_edges"]["2"]["ratio"].get<double>();
   const double aOld = old["axis_aligned_edges"]["2"]["ratio"].get<double>();
@@ -621,24 +629,12 @@ TEST(SynthEngine, DefaultHasNoLatticeAlignedSeams) {
 // the plain footprint's. The same bytes at one and two threads (periodic and bounded), the
 // histogram kept, and with the default start falloff it changes the solid.
 TEST(SynthEngine, SymmetricFootprintLeavesNoLatticeSeamsWithFlatWeights) {
-  Exemplar ex;
-  ex.image = cellExemplar(64, 64, 5);
-  MetricsOptions mo;
-  mo.exemplarSize = 0;
-  mo.spacings = {1, 2};
-  mo.samplesPerOrientation = 400;
-  mo.exemplarSamples = 200;
-  mo.periodic = true;
-  SynthOptions flat = smallOptions(32, true);
-  flat.iterations = {4, 3};
+  const SeamCase c;
+  SynthOptions flat = c.o;
   flat.startFalloff = 0;
   SynthOptions sym = flat;
   sym.symmetricFootprint = true;
-  auto parity = [&](const SynthOptions& opt) {
-    SynthResult r = synthesize(ex, opt);
-    return computeMetrics(toSamples(r.gray), {&ex.image, &ex.image, &ex.image}, mo)["gradient"]["parity_worst"]
-        .get<double>();
-  };
+  auto parity = [&](const SynthOptions& opt) { return c.figures(opt)["gradient"]["parity_worst"].get<double>(); };
   const double pFlat = parity(flat), pSym = parity(sym);
   std::printf("parity flat %.3f, flat with the symmetric footprint %.3f\n", pFlat, pSym);
   EXPECT_GT(pFlat, 1.6);
