@@ -630,6 +630,37 @@ class Engine {
             best = id;
           }
         };
+        // consider() over a list: four candidates' distances at a time, as four
+        // independent sums each in component order (the same floats as pcaDist, but the
+        // sums no longer wait on each other), then compared in list order.
+        auto considerAll = [&](const std::vector<int>& ids) {
+          const std::size_t n = ids.size();
+          std::size_t i = 0;
+          for (; i + 4 <= n; i += 4) {
+            const float* e[4];
+            bool ok[4];
+            for (int k = 0; k < 4; ++k) {
+              const int id = ids[i + k];
+              ok[k] = id >= 0 && !(restricted() && !allowed(a, c, id));
+              e[k] = E.projected.row(ok[k] ? id : 0).data();
+            }
+            float acc0 = 0, acc1 = 0, acc2 = 0, acc3 = 0;
+            for (int t = 0; t < d; ++t) {
+              const float d0 = y[t] - e[0][t], d1 = y[t] - e[1][t], d2 = y[t] - e[2][t], d3 = y[t] - e[3][t];
+              acc0 += d0 * d0;
+              acc1 += d1 * d1;
+              acc2 += d2 * d2;
+              acc3 += d3 * d3;
+            }
+            const float acc[4] = {acc0, acc1, acc2, acc3};
+            for (int k = 0; k < 4; ++k)
+              if (ok[k] && acc[k] < bestD) {
+                bestD = acc[k];
+                best = ids[i + k];
+              }
+          }
+          for (; i < n; ++i) consider(ids[i]);
+        };
         const std::uint64_t key = g_.modelCoords ? hashKeys(o_.seed, 0x5ea2c5ULL, level_, iteration, a, modelCell(c))
                                                  : hashKeys(o_.seed, 0x5ea2c4ULL, level_, iteration, a, s);
         if (useAnn) {
@@ -691,7 +722,7 @@ class Engine {
             for (int k = 0; k < K; ++k) cand.push_back(E.coherence[static_cast<std::size_t>(cand[t]) * K + k]);
           const int nAnchors = static_cast<int>(E.anchorPixel.size());
           for (int r = 0; r < o_.randomCandidates; ++r) cand.push_back(static_cast<int>(uniformInt(nAnchors, key, r)));
-          for (int id : cand) consider(id);
+          considerAll(cand);
           if (best < 0)  // every candidate was forbidden: a wider random search
             for (int r = 0; r < 64 && best < 0; ++r) consider(static_cast<int>(uniformInt(nAnchors, key, 1000 + r)));
         }
@@ -1126,17 +1157,22 @@ class Engine {
             const int hp = slotsAlong(p), hq = slotsAlong(q);
             const int* matchA = S_.match[a].data();
             const float* wA = w[a].data();
+            // The proposal of the match of anchor pixel ap at tap (t, b): exemplar pixel
+            // ap + (b - h) W + (t - h). Only the symmetric footprint's end taps (t or b = N)
+            // can fall past the exemplar's last column or row.
+            const int W = E.image.width, H = E.image.height;
             for (int jq = 0; jq < nQ; ++jq) {
               const int b = bQ[jq];
               const int rowSlot = (v[a] * hq + iQ[jq]) * hp;
+              const std::ptrdiff_t rowOff = static_cast<std::ptrdiff_t>(b - h) * W;
               for (int jp = 0; jp < nP; ++jp) {
                 const int t = tP[jp];
                 const int s = rowSlot + iP[jp];
                 int id = matchA[s];
                 if (id < 0) continue;
-                int ex0 = E.anchorX(id) + t - h, ey0 = E.anchorY(id) + b - h;
-                if (ex0 >= E.image.width || ey0 >= E.image.height) continue;  // a footprint tap past the exemplar
-                std::size_t px = static_cast<std::size_t>(ey0) * E.image.width + ex0;
+                const int ap = E.anchorPixel[id];
+                if ((t == N && ap % W + h >= W) || (b == N && ap / W + h >= H)) continue;
+                const std::size_t px = static_cast<std::size_t>(ap + rowOff + (t - h));
                 if (!pixelAllowed(E, stV, px)) continue;
                 float wt = wA[s] * (fac ? (*fac)[px] : 1.f) * fall[t] * fall[b];
                 push(&E.image.v[px * C], wt, (static_cast<std::int64_t>(exOf_[a]) << 40) | static_cast<std::int64_t>(px));
