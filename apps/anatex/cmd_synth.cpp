@@ -561,8 +561,8 @@ void registerSynth(CLI::App& app) {
                   "per axis) or slice (one per slice)")
       ->capture_default_str();
   sub->add_flag("--symmetric-footprint", a->o.symmetricFootprint,
-                "Optimisation: an even window's matches propose taps -N/2 .. N/2, the ends at half weight (no "
-                "lattice seams with flat weights)");
+                "Optimisation: each match proposes taps -N/2 .. N/2, the ends at half weight, so that flat "
+                "weights leave no lattice seams (part of --schedule average with several levels)");
   sub->add_option("--mode-steps", a->o.modeSteps, "Mean-shift steps of the discrete solver")->capture_default_str();
   sub->add_option("--mode-bandwidth", a->o.modeBandwidth, "Mean-shift bandwidth (x spread)")->capture_default_str();
   sub->add_option("--colour-histogram", a->o.colourHistogramWeight, "Colour histogram re-weighting lambda")
@@ -612,13 +612,14 @@ void registerSynth(CLI::App& app) {
        {"--levels", "--iterations", "--taps", "--step", "--r", "--exemplar-size", "--pca-variance", "--pca-max-dims",
         "--search", "--ann-levels", "--ann-eps", "--coherence-k", "--random-candidates", "--solver", "--patch-falloff",
         "--start-falloff", "--start-falloff-iterations", "--no-balance-axes", "--colour-histogram",
-        "--index-histogram", "--no-histogram-transfer", "--band-transfer", "--bands", "--feature-weight"}},
+        "--index-histogram", "--no-histogram-transfer", "--band-transfer", "--bands", "--symmetric-footprint",
+        "--feature-weight"}},
       {"Guided mode (--coords)",
        {"--coords", "--exemplar-across", "--exemplar-sheet", "--material", "--orient", "--init", "--model-scale",
         "--no-colour-transfer", "--across-weight"}},
       {"Variants measured, not default (docs/synthesis.md)",
        {"--final-blend", "--final-blend-where", "--final-blend-cap", "--upsample-penalty", "--upsample-average",
-        "--lattice-jitter", "--symmetric-footprint", "--mode-steps", "--mode-bandwidth"}}};
+        "--lattice-jitter", "--mode-steps", "--mode-bandwidth"}}};
   for (const auto& [name, flags] : groups)
     for (const char* f : flags) sub->get_option(f)->group(name);
   a->app = sub;

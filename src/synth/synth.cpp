@@ -1904,6 +1904,10 @@ void useAverageSchedule(SynthOptions& o, int levels) {
   o.levels = levels;
   o.iterations.assign(static_cast<std::size_t>(levels), 4);
   o.iterations[0] = 6;
+  // Several levels: the finest ends with 4 flat-weight iterations after its 4 with the
+  // falloff, seamless with the symmetric footprint (docs/synthesis.md, "Round 9").
+  if (levels > 1) o.iterations.back() = 8;
+  o.symmetricFootprint = levels > 1;
   o.r = 0.3;
   o.annLevels = 0;
   o.startFalloffIterations = {6, 4};

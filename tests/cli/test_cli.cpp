@@ -894,13 +894,15 @@ TEST_F(Cli, SynthScheduleSetsTheAverage) {
   EXPECT_EQ(p.value("solver", ""), "average");
   EXPECT_EQ(p.value("levels", 0), 1);
   EXPECT_EQ(p["iterations"], json::array({6}));
+  EXPECT_FALSE(p.value("symmetric_footprint", true));
   EXPECT_DOUBLE_EQ(p.value("r", 0.0), 0.3);
   EXPECT_EQ(p.value("ann_levels", -1), 0);
   EXPECT_TRUE(p.value("band_transfer", false));
   EXPECT_LT(std::abs(p.value("exemplar_correlation", 1.0)), 0.2);
   p = synth("stripes.png", {"--schedule", "average"}, "s");
   EXPECT_EQ(p.value("levels", 0), 3);
-  EXPECT_EQ(p["iterations"], json::array({6, 4, 4}));
+  EXPECT_EQ(p["iterations"], json::array({6, 4, 8}));
+  EXPECT_TRUE(p.value("symmetric_footprint", false));
   EXPECT_EQ(p.value("bands", 0), 2);
   EXPECT_GT(p.value("exemplar_correlation", 0.0), 0.2);
   // --bands: one band instead of two changes the finer levels
@@ -910,7 +912,7 @@ TEST_F(Cli, SynthScheduleSetsTheAverage) {
   p = synth("stripes.png", {"--schedule", "average", "--r", "0.5", "--levels", "2"}, "s2");
   EXPECT_DOUBLE_EQ(p.value("r", 0.0), 0.5);
   EXPECT_EQ(p.value("levels", 0), 2);
-  EXPECT_EQ(p["iterations"], json::array({6, 4}));
+  EXPECT_EQ(p["iterations"], json::array({6, 8}));
   EXPECT_EQ(p.value("solver", ""), "average");
   p = synth("stripes.png", {"--schedule", "levels"}, "d");
   EXPECT_EQ(p.value("solver", ""), "best");

@@ -952,7 +952,8 @@ TEST(SynthEngine, BandTransferSharpensTheFinerLevelsOfTheAverage) {
   const BandRun r = runBandTransfer(ex, 2);
   const SynthOptions& band = r.options;
   const SynthResult& a = r.band;
-  EXPECT_EQ(band.iterations, (std::vector<int>{6, 4}));
+  EXPECT_EQ(band.iterations, (std::vector<int>{6, 8}));
+  EXPECT_TRUE(band.symmetricFootprint);
   EXPECT_LT(r.spectrumBand, 0.7 * r.spectrumPlain);
   EXPECT_GT(r.sharpBand, 0.85);
   EXPECT_LT(std::abs(r.sharpBand - 1.0), std::abs(r.sharpPlain - 1.0));

@@ -279,11 +279,17 @@ struct SynthOptions {
 // The average schedule (`anatex synth --schedule average`): Kopf 2007's IRLS weighted
 // mean (eq. 3) as the solver, with a sharper robust exponent r = 0.3, k-coherence search
 // from the first iteration on random matches (annLevels = 0), the start falloff (Kwatra
-// 2005 Gaussian weighting, sigma startFalloff taps) in every iteration, and the band
-// transfer (bandTransfer: every iteration of the finer levels, one of the coarsest).
-// `levels` levels (1-3 tested), 6 iterations at the coarsest and 4 at each finer one.
-// Sets solver, levels, iterations, r, annLevels, startFalloffIterations and bandTransfer
-// of `o` and keeps the rest. Every voxel averages
+// 2005 Gaussian weighting, sigma startFalloff taps), and the band transfer (bandTransfer:
+// every iteration of the finer levels, one of the coarsest). `levels` levels (1-3
+// tested): 6 iterations at the coarsest and 4 at each finer one, all with the falloff;
+// with several levels the finest has 8, the last 4 with flat weights, and the optimisation
+// uses the symmetric footprint (symmetricFootprint), which keeps flat iterations free of
+// lattice seams. The flat iterations take the finest level's energy below level 1's
+// (ihc, 128^3: normalised 0.846-0.852 against 0.867-0.872 with 4 iterations, where it rose
+// above level 1's) and raise completeness, at 2 % of sharpness and about 9 s at 128^3
+// (docs/synthesis.md, "Round 9"). Sets solver, levels, iterations, r, annLevels,
+// startFalloffIterations, symmetricFootprint and bandTransfer of `o` and keeps the rest.
+// Every voxel averages
 // the proposals of all three orientations instead of copying one of them, so the slices
 // have no bars (docs/synthesis.md, "Round 4"). One level suits exemplars whose structures
 // fit inside a window (gravel, grass: it beats the `best` default on the spectrum,
