@@ -234,7 +234,8 @@ struct SynthOptions {
   // with guidance frames the lattice stays fixed. Needs --step >= 2. Note that
   // gradient.parity_ratio (metrics.h) assumes the unshifted lattice.
   LatticeJitter latticeJitter = LatticeJitter::None;
-  // --symmetric-footprint (default off; docs/synthesis.md, "Round 9"): in the
+  // --symmetric-footprint (off by default; on in useAverageSchedule with several levels;
+  // docs/synthesis.md, "Round 9"): in the
   // optimisation, each match of an N x N window (N is even) proposes values for N + 1 taps per
   // in-plane dimension, offsets -N/2 .. +N/2 from its centre (the exemplar pixels beyond
   // the window's last tap, where the exemplar has them), the two end taps at half weight,
