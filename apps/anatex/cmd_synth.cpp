@@ -66,7 +66,8 @@ constexpr const char* kEngineFlags[] = {"--solver", "--levels", "--iterations", 
 
 // --schedule (cube mode). average: synth::useAverageSchedule with --levels if given, else
 // synth::averageScheduleLevels (1 level when the exemplars' structures fit in a window,
-// else 3); then every flag given on the command line keeps its value. levels: the options
+// else 3); then every flag given on the command line keeps its value (--symmetric-footprint
+// and --no-symmetric-footprint included). levels: the options
 // as given. auto: average unless one of kEngineFlags is given, then levels.
 // `prepared`: the exemplars as synthesis uses them (synth::prepareExemplars).
 void applySchedule(SynthCli& a, const std::array<const Image2D*, 3>& prepared) {
@@ -86,6 +87,7 @@ void applySchedule(SynthCli& a, const std::array<const Image2D*, 3>& prepared) {
   if (a.given("--ann-levels")) a.o.annLevels = parsed.annLevels;
   if (a.given("--iterations")) a.o.iterations = parsed.iterations;
   if (a.given("--start-falloff-iterations")) a.o.startFalloffIterations = parsed.startFalloffIterations;
+  if (a.given("--symmetric-footprint")) a.o.symmetricFootprint = parsed.symmetricFootprint;
 }
 
 Image2D loadExemplar(const std::string& path, const char* flag) {
@@ -560,9 +562,10 @@ void registerSynth(CLI::App& app) {
                   "Shift the centre lattice after the first step of every level: none, iteration (one offset "
                   "per axis) or slice (one per slice)")
       ->capture_default_str();
-  sub->add_flag("--symmetric-footprint", a->o.symmetricFootprint,
+  sub->add_flag("--symmetric-footprint,!--no-symmetric-footprint", a->o.symmetricFootprint,
                 "Optimisation: each match proposes taps -N/2 .. N/2, the ends at half weight, so that flat "
-                "weights leave no lattice seams (part of --schedule average with several levels)");
+                "weights leave no lattice seams (part of --schedule average with several levels; "
+                "--no-symmetric-footprint turns it off there)");
   sub->add_option("--mode-steps", a->o.modeSteps, "Mean-shift steps of the discrete solver")->capture_default_str();
   sub->add_option("--mode-bandwidth", a->o.modeBandwidth, "Mean-shift bandwidth (x spread)")->capture_default_str();
   sub->add_option("--colour-histogram", a->o.colourHistogramWeight, "Colour histogram re-weighting lambda")

@@ -903,6 +903,11 @@ TEST_F(Cli, SynthScheduleSetsTheAverage) {
   EXPECT_EQ(p.value("levels", 0), 3);
   EXPECT_EQ(p["iterations"], json::array({6, 4, 8}));
   EXPECT_TRUE(p.value("symmetric_footprint", false));
+  // --no-symmetric-footprint keeps the plain footprint within the average schedule
+  p = synth("stripes.png", {"--schedule", "average", "--no-symmetric-footprint"}, "sp");
+  EXPECT_FALSE(p.value("symmetric_footprint", true));
+  EXPECT_EQ(p["iterations"], json::array({6, 4, 8}));
+  EXPECT_NE(readText(dir_ / "sp" / "solid.nii.gz"), readText(dir_ / "s" / "solid.nii.gz"));
   EXPECT_EQ(p.value("bands", 0), 2);
   EXPECT_GT(p.value("exemplar_correlation", 0.0), 0.2);
   // --bands: one band instead of two changes the finer levels
