@@ -105,11 +105,7 @@ void run(MetricsCli& a) {
   if (exemplarFigures) {
     const std::string* paths[3] = {&a.exemplarX, &a.exemplarY, &a.exemplarZ};
     const char* flags[3] = {"--exemplar-x", "--exemplar-y", "--exemplar-z"};
-    bool judged[3] = {false, false, false};
-    for (char c : a.axes) {
-      if (c < 'x' || c > 'z') fail("--axes takes letters x, y, z (got '{}')", a.axes);
-      judged[c - 'x'] = true;
-    }
+    const std::array<bool, 3> judged = parseAxes(a.axes);
     if (a.axes.empty()) fail("--axes is empty: give the judged orientations, e.g. xy");
     for (int i = 0; i < 3; ++i)
       if (!judged[i] && !paths[i]->empty()) fail("{} is given but --axes {} leaves {} free", flags[i], a.axes, "xyz"[i]);

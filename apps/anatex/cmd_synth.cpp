@@ -350,11 +350,7 @@ void run(SynthCli& a) {
     for (int l = 0; l < o.levels && l < 3; ++l) o.iterations[o.levels - 1 - l] = def[2 - l];
     for (int l = 1; l < o.levels; ++l) o.iterations[l] -= 1;
   }
-  o.axes = {false, false, false};
-  for (char c : a.axes) {
-    if (c < 'x' || c > 'z') fail("--axes takes letters x, y, z (got '{}')", a.axes);
-    o.axes[c - 'x'] = true;
-  }
+  o.axes = parseAxes(a.axes);
 
   synth::Exemplar base, ex3[3];
   bool haveBase = !a.exemplar.empty();

@@ -59,6 +59,15 @@ void info(const CommonOptions& o, const std::string& line) {
   if (!o.quiet) std::fprintf(stderr, "%s\n", line.c_str());
 }
 
+std::array<bool, 3> parseAxes(const std::string& axes) {
+  std::array<bool, 3> named = {false, false, false};
+  for (char c : axes) {
+    if (c < 'x' || c > 'z') fail("--axes takes letters x, y, z (got '{}')", axes);
+    named[c - 'x'] = true;
+  }
+  return named;
+}
+
 CoordsDir loadCoordsDir(const std::string& dirName, const std::string& flag, bool withRegions, bool withTransition) {
   const std::filesystem::path dir = dirName;
   std::error_code ec;

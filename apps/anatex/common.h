@@ -2,6 +2,7 @@
 // Shared pieces of the anatex CLI: the options every command takes and the progress bar.
 // The CLI is a thin layer: each command fills an options struct, calls one library
 // function per stage, and writes its outputs through OutputDir and Report.
+#include <array>
 #include <cstdint>
 #include <string>
 
@@ -30,6 +31,11 @@ void applyCommon(const CommonOptions& o);
 Progress makeProgress(const CommonOptions& o);
 // Prints an informational line to stderr unless --quiet.
 void info(const CommonOptions& o, const std::string& line);
+
+// --axes of `anatex synth` and `anatex metrics`: the slice orientations named by the
+// letters x, y, z (any order; an empty string names none). Throws anatex::Error on any
+// other letter.
+std::array<bool, 3> parseAxes(const std::string& axes);
 
 // A folder written by `anatex coords`, as the guided commands read it (`synth --coords`,
 // `metrics --coords`/`--coords-b`): x2u.nii.gz, mask.nii.gz, du/dv/dtau.nii.gz and, when
