@@ -156,8 +156,6 @@ nlohmann::json SynthResult::toJson() const {
 
 namespace {
 
-constexpr const auto& kPlane = kSlicePlane;  // in-plane axes (columns, rows) per slice axis
-
 struct Prepared {  // one distinct exemplar, all levels (index 0 = coarsest)
   std::vector<ExemplarLevel> level;
 };
@@ -209,7 +207,7 @@ class Engine {
   double slicePenalty_ = 0;  // SynthOptions::upsamplePenalty while it applies, else 0
   // SynthOptions::latticeJitter: the centre lattice of the current matches (lat_) and of
   // the matches before the last search (prevLat_). off[a][k] is the offset of slice k of
-  // axis a along its two in-plane dimensions (kPlane[a]): centres at off + step j there.
+  // axis a along its two in-plane dimensions (kSlicePlane[a]): centres at off + step j there.
   // Empty: no offsets (the default lattice).
   struct Lattice {
     std::array<std::vector<std::array<int, 2>>, 3> off;
@@ -382,24 +380,24 @@ class Engine {
   int st() const { return o_.step; }
   // Centre slots per in-plane dimension (centres every step() voxels).
   int slotsAlong(int dim) const { return (S_.d[dim] + st() - 1) / st(); }
-  int slotsPerAxis(int a) const { return S_.d[a] * slotsAlong(kPlane[a][0]) * slotsAlong(kPlane[a][1]); }
+  int slotsPerAxis(int a) const { return S_.d[a] * slotsAlong(kSlicePlane[a][0]) * slotsAlong(kSlicePlane[a][1]); }
   // Centre slot of voxel c on axis a (in-plane coordinates must be the lattice offset of
   // its slice + multiples of step(); slotIn takes another lattice).
   int slotIn(int a, const Index3& c, const Lattice& L) const {
-    const int p = kPlane[a][0], q = kPlane[a][1];
+    const int p = kSlicePlane[a][0], q = kSlicePlane[a][1];
     return (c[a] * slotsAlong(q) + (c[q] - latOff(L, a, c[a], 1)) / st()) * slotsAlong(p) +
            (c[p] - latOff(L, a, c[a], 0)) / st();
   }
   int slot(int a, const Index3& c) const { return slotIn(a, c, lat_); }
   Index3 unslot(int a, int s) const {
-    const int hp = slotsAlong(kPlane[a][0]), hq = slotsAlong(kPlane[a][1]);
+    const int hp = slotsAlong(kSlicePlane[a][0]), hq = slotsAlong(kSlicePlane[a][1]);
     Index3 c{};
     const int ip = s % hp;
     s /= hp;
     const int iq = s % hq;
     c[a] = s / hq;
-    c[kPlane[a][0]] = latOff(lat_, a, c[a], 0) + st() * ip;
-    c[kPlane[a][1]] = latOff(lat_, a, c[a], 1) + st() * iq;
+    c[kSlicePlane[a][0]] = latOff(lat_, a, c[a], 0) + st() * ip;
+    c[kSlicePlane[a][1]] = latOff(lat_, a, c[a], 1) + st() * iq;
     return c;
   }
   // A centre's in-plane coordinate v along dim is allowed (off: its slice's lattice offset).
@@ -411,8 +409,8 @@ class Engine {
   }
   bool isCentre(int a, const Index3& c) const {
     if (!o_.axes[a]) return false;
-    if (!inPlaneRange(c[kPlane[a][0]], kPlane[a][0], latOff(lat_, a, c[a], 0)) ||
-        !inPlaneRange(c[kPlane[a][1]], kPlane[a][1], latOff(lat_, a, c[a], 1)))
+    if (!inPlaneRange(c[kSlicePlane[a][0]], kSlicePlane[a][0], latOff(lat_, a, c[a], 0)) ||
+        !inPlaneRange(c[kSlicePlane[a][1]], kSlicePlane[a][1], latOff(lat_, a, c[a], 1)))
       return false;
     if (!S_.active.empty() && !S_.active[lin(c[0], c[1], c[2])]) return false;
     return true;
@@ -424,7 +422,7 @@ class Engine {
            std::min(c[0] << s, n[0] - 1);
   }
   bool framed() const { return g_.frames || g_.projectedDirection; }
-  // The neighbourhood frame of slice axis a at voxel c (columns kPlane[a] span the slice,
+  // The neighbourhood frame of slice axis a at voxel c (columns kSlicePlane[a] span the slice,
   // column a is its normal), or nullptr when axis-aligned. With Guidance::frames, the
   // voxel's frame; with Guidance::projectedDirection (Chen et al. 2009's 2-D rotation),
   // the slice keeps its normal e_a and turns in its plane so that its columns run along
@@ -433,7 +431,7 @@ class Engine {
     if (g_.frames) return g_.frames->data[finestVoxel(c)].data();
     if (!g_.projectedDirection) return nullptr;
     const Vec3f& d = g_.projectedDirection->data[finestVoxel(c)];
-    const int p = kPlane[a][0], q = kPlane[a][1];
+    const int p = kSlicePlane[a][0], q = kSlicePlane[a][1];
     float cp = d[p], cq = d[q];
     const float len = std::sqrt(cp * cp + cq * cq);
     if (len < 0.1f) {
@@ -459,7 +457,7 @@ class Engine {
 
   // The slice neighbourhood of centre c on axis a (N*N*C floats, exemplar layout).
   void gather(int a, const Index3& c, float* out) const {
-    const int N = o_.taps, h = half(), C = S_.C, p = kPlane[a][0], q = kPlane[a][1];
+    const int N = o_.taps, h = half(), C = S_.C, p = kSlicePlane[a][0], q = kSlicePlane[a][1];
     float buf[9];
     const float* M = frameFor(a, c, buf);
     if (!M) {
@@ -581,7 +579,7 @@ class Engine {
       for (int k = 0; k < S_.d[a]; ++k)
         for (int j = 0; j < 2; ++j)
           L.off[a][k][j] = o_.latticeJitter == LatticeJitter::Iteration
-                               ? dimOff[kPlane[a][j]]
+                               ? dimOff[kSlicePlane[a][j]]
                                : static_cast<int>(uniformInt(st(), o_.seed, 0x1a771cfULL, level_, iteration, a, k, j));
     }
     return L;
@@ -621,9 +619,9 @@ class Engine {
         };
         int best = -1;
         float bestD = std::numeric_limits<float>::infinity();
+        auto usable = [&](int id) { return id >= 0 && !(restricted() && !allowed(a, c, id)); };
         auto consider = [&](int id, float bias = 1.f) {
-          if (id < 0) return;
-          if (restricted() && !allowed(a, c, id)) return;
+          if (!usable(id)) return;
           float dist = pcaDist(id) * bias;
           if (dist < bestD) {
             bestD = dist;
@@ -641,7 +639,7 @@ class Engine {
             bool ok[4];
             for (int k = 0; k < 4; ++k) {
               const int id = ids[i + k];
-              ok[k] = id >= 0 && !(restricted() && !allowed(a, c, id));
+              ok[k] = usable(id);
               e[k] = E.projected.row(ok[k] ? id : 0).data();
             }
             float acc0 = 0, acc1 = 0, acc2 = 0, acc3 = 0;
@@ -671,7 +669,7 @@ class Engine {
           for (int t = 0; t < found; ++t) consider(idx[t]);
         } else {
           cand.clear();
-          const int p = kPlane[a][0], qa = kPlane[a][1];
+          const int p = kSlicePlane[a][0], qa = kSlicePlane[a][1];
           // (With --lattice-jitter the previous matches of this slice sit on its previous
           // lattice, shifted by -(dlP, dlQ): the neighbours are taken there and their
           // anchors shifted by the offset.)
@@ -1140,7 +1138,7 @@ class Engine {
           curAxis = a;
           const ExemplarLevel& E = ex(a);
           const std::vector<float>* fac = factors ? &(*factors)[exOf_[a]] : nullptr;
-          const int p = kPlane[a][0], q = kPlane[a][1];
+          const int p = kSlicePlane[a][0], q = kSlicePlane[a][1];
           if (!framed) {
             // The centres covering v in this slice: offsets t (columns) and b (rows) whose
             // centre coordinate is a valid centre, with that coordinate / step.
@@ -1391,7 +1389,7 @@ class Engine {
     parallelFor(static_cast<std::int64_t>(V), [&](std::int64_t v) { best[v].store(0, std::memory_order_relaxed); });
     // the exemplar position (continuous) of voxel v in centre c's neighbourhood
     auto local = [&](int a, const Index3& c, const float* M, const int* v, double& lp, double& lq, double& ln) {
-      const int p = kPlane[a][0], q = kPlane[a][1];
+      const int p = kSlicePlane[a][0], q = kSlicePlane[a][1];
       lp = lq = ln = 0;
       for (int d = 0; d < 3; ++d) {
         int off = v[d] - c[d];
@@ -1408,7 +1406,7 @@ class Engine {
       if (!o_.axes[a]) continue;
       const ExemplarLevel& E = ex(a);
       const std::vector<float>* fac = factors ? &(*factors)[exOf_[a]] : nullptr;
-      const int p = kPlane[a][0], q = kPlane[a][1];
+      const int p = kSlicePlane[a][0], q = kSlicePlane[a][1];
       parallelForDynamic(static_cast<std::int64_t>(S_.match[a].size()), 256, [&](std::int64_t s) {
         const int id = S_.match[a][s];
         if (id < 0) return;
@@ -1491,7 +1489,7 @@ class Engine {
   template <class Push>
   void optimiseFramed(int a, const Index3& v, const ExemplarLevel& E, const std::vector<float>* fac,
                       const std::vector<float>& w, Push& push, int exId) const {
-    const int C = S_.C, N = o_.taps, h = half(), p = kPlane[a][0], q = kPlane[a][1];
+    const int C = S_.C, N = o_.taps, h = half(), p = kSlicePlane[a][0], q = kSlicePlane[a][1];
     const Index3 n = S_.d;
     const int rad = static_cast<int>(std::ceil(h * 1.4143)) + 1;
     float px[8];
@@ -1693,7 +1691,7 @@ class Engine {
       if (!o_.axes[a]) continue;
       const ExemplarLevel& E = ex(a);
       const ExemplarLevel& Ec = *coarseEx[a];
-      const int p = kPlane[a][0], q = kPlane[a][1], hpc = (nc[p] + st() - 1) / st(), hqc = (nc[q] + st() - 1) / st();
+      const int p = kSlicePlane[a][0], q = kSlicePlane[a][1], hpc = (nc[p] + st() - 1) / st(), hqc = (nc[q] + st() - 1) / st();
       const int nA = static_cast<int>(E.anchorPixel.size());
       const int loX = E.anchorX(0), loY = E.anchorY(0), hiX = E.anchorX(nA - 1), hiY = E.anchorY(nA - 1);
       parallelFor(static_cast<std::int64_t>(S_.match[a].size()), [&](std::int64_t s) {
