@@ -1026,4 +1026,79 @@ TEST_F(Cli, TotalSegmentatorAbsentLabelListsTheValuesPresent) {
   expectCleanFailure(r, {"example_seg.nii.gz", "12", "values present: 0, 1, 2"}, out);
 }
 
+// ------------------------------------------------------------------ byte identity (issue 17)
+// The safety net of the engine's split into passes: the SHA-256 of the voxels of the
+// default commands' textures, recorded before the split (session 11). The payload is
+// hashed as ITK reads it back (not the .nii.gz bytes), so that a change of the writer
+// (compression, header) does not count as a change of the texture. A difference here is
+// either a bug or a change of the defaults; the latter must be explained where the
+// figure is updated.
+namespace golden {
+
+std::string sha256(const fs::path& file) {
+  const std::string cmd = "sha256sum " + quote(file.string());
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) return "popen failed";
+  char buf[65] = {0};
+  const std::size_t n = std::fread(buf, 1, 64, p);
+  ::pclose(p);
+  return std::string(buf, n);
+}
+
+template <class T>
+std::string payloadSha256(const fs::path& image, const fs::path& scratch) {
+  const auto v = anatex::readImage<T>(image);
+  std::ofstream(scratch, std::ios::binary)
+      .write(reinterpret_cast<const char*>(v.data.data()), static_cast<std::streamsize>(v.data.size() * sizeof(T)));
+  return sha256(scratch);
+}
+
+}  // namespace golden
+
+// The guided defaults: the scm phantom with `--orient full`, the mandible with one
+// generated exemplar per region (a material file), and the demo's four textures.
+TEST_F(Cli, DefaultGuidedOutputsAreByteIdenticalToTheRecordedOnes) {
+  guidedCoords();
+  writeGuidedExemplars(dir_);
+  Result r = anatex({"synth", "--coords", "c", "--exemplar", "stripes.png", "--out", "scm", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  r = anatex({"phantom", "mandible", "--out", "pm", "--spacing", "1", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  r = anatex({"coords", "--mrep", "pm/model.mrep.json", "--reference", "pm/ct.nii.gz", "--out", "cm", "--quiet",
+              "--no-streamlines"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  writeText(dir_ / "bone.json", R"({"regions": [
+      {"name": "marrow", "exemplar": "generated:blobs", "colour": [186, 72, 60], "period": 9},
+      {"name": "inner", "exemplar": "generated:blobs", "colour": [222, 176, 142], "period": 5},
+      {"name": "cortex", "exemplar": "generated:stripes", "colour": [238, 226, 198], "period": 4}]})");
+  r = anatex({"synth", "--coords", "cm", "--material", "bone.json", "--out", "mandible", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  r = anatex({"demo", "--out", "demo", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  const std::vector<std::pair<std::string, std::string>> expected = {
+      {"scm/texture.nii.gz", "aad73335e43f060a79d1302a7656b849ae424d5498daeae1a37d49ab0273f8e6"},
+      {"mandible/texture.nii.gz", "a6d6b276bb8526c5a38ad6bf03fcb5f6413e6d66141fff544d47c88de40dbc59"},
+      {"demo/mandible/texture.nii.gz", "8b1521c786475eabdc04cd09177a5d48f348c5e1c6b784d4345c050da0a59d98"},
+      {"demo/scm_left/texture.nii.gz", "8813661d1bcd66c00cc0760f3144ecd88618123634e6216acea9a1a637c374b3"},
+      {"demo/scm_right/texture.nii.gz", "bd2638448fac44dd7cf31fcc0c08cf7de03813f5d57c65fa3227ba040b8c8f25"},
+      {"demo/thyroid/texture.nii.gz", "64654b2b75516fb35f8978a2e194eeed56213ffbc1f568c6a13736b86d408cd5"}};
+  for (const auto& [file, sha] : expected)
+    EXPECT_EQ(golden::payloadSha256<anatex::RGB8>(dir_ / file, dir_ / "payload.raw"), sha) << file;
+}
+
+// The cube defaults (`--schedule auto`, the average schedule): gravel (one level) and ihc
+// (three levels), from the shared exemplars.
+TEST_F(Cli, DefaultCubesAreByteIdenticalToTheRecordedOnes) {
+  const fs::path gravel = testutil::sharedData("exemplars/gravel.png"), ihc = testutil::sharedData("exemplars/ihc.png");
+  if (gravel.empty() || ihc.empty()) GTEST_SKIP() << "../shared/data/exemplars is absent";
+  for (const auto& [ex, out] : {std::pair{gravel, "gravel"}, std::pair{ihc, "ihc"}}) {
+    const Result r = anatex({"synth", "--exemplar", ex.string(), "--size", "32", "--out", out, "--quiet"});
+    ASSERT_EQ(r.rc, 0) << r.describe();
+  }
+  EXPECT_EQ(golden::payloadSha256<std::uint8_t>(dir_ / "gravel/solid.nii.gz", dir_ / "payload.raw"),
+            "6172f9c6845d4a3a31822ea6cfd47339f36d6dca23c930eb93f809e0001ad2bf");
+  EXPECT_EQ(golden::payloadSha256<anatex::RGB8>(dir_ / "ihc/solid.nii.gz", dir_ / "payload.raw"),
+            "30b3c32e66ea2fe886354f94787caad78e02198520105c1584ce1991e2368066");
+}
+
 }  // namespace
