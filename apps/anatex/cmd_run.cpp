@@ -228,7 +228,6 @@ void runScene(const RunArgs& a) {
     if (scene.levels != 3) {
       go.synth.iterations.assign(scene.levels, 3);  // 3 steps per level: a finer level's
       for (int l = 1; l < scene.levels; ++l) go.synth.iterations[l] = 2;  // first is its projection
-      go.synth.annLevels = std::min(go.synth.annLevels, scene.levels);
     }
     go.orient = synth::parseOrient(S.material.orient);
     go.colourTransfer = S.material.colourTransfer;

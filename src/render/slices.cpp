@@ -1,5 +1,7 @@
 #include "anatex/render/slices.h"
 
+#include "anatex/synth/synth.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -220,4 +222,33 @@ Image2D magnify(const Image2D& img, int factor) {
       for (int c = 0; c < img.channels; ++c) out.at(x, y, c) = img.at(x / factor, y / factor, c);
   return out;
 }
+
+Image2D solidMontage(const Image2D& ex, const synth::SynthResult& r) {
+  const int n = r.channels == 1 ? r.gray.grid.size[0] : r.rgb.grid.size[0];
+  const int z = std::max(1, 256 / std::max(ex.width, n));
+  const int gap = 4, H = z * std::max(ex.height, n), W = z * ex.width + 3 * (z * n + gap);
+  Image2D m(W, H, 3, 255);
+  for (int y = 0; y < z * ex.height; ++y)
+    for (int x = 0; x < z * ex.width; ++x)
+      for (int c = 0; c < 3; ++c) m.at(x, y, c) = ex.at(x / z, y / z, ex.channels == 1 ? 0 : c);
+  auto voxel = [&](int i, int j, int k, int c) -> std::uint8_t {
+    std::size_t v = (static_cast<std::size_t>(k) * n + j) * n + i;
+    return r.channels == 1 ? r.gray.data[v] : r.rgb.data[v][c];
+  };
+  const int mid = n / 2;
+  for (int panel = 0; panel < 3; ++panel) {
+    const int x0 = z * ex.width + gap + panel * (z * n + gap);
+    for (int row = 0; row < z * n; ++row)
+      for (int col = 0; col < z * n; ++col)
+        for (int c = 0; c < 3; ++c) {
+          const int i = col / z, j = row / z;
+          std::uint8_t v = panel == 0 ? voxel(i, j, mid, c)    // z slice: columns x, rows y
+                           : panel == 1 ? voxel(i, mid, j, c)  // y slice: columns x, rows z
+                                        : voxel(mid, i, j, c); // x slice: columns y, rows z
+          m.at(x0 + col, row, c) = v;
+        }
+  }
+  return m;
+}
+
 }  // namespace anatex

@@ -95,8 +95,9 @@ GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames
     // The start falloff helps a level form its structure from noise or blur; the map
     // starts coherent, and the falloff would loosen it (correspondence 0.54 with it,
     // 0.70 without, on the bench_correspondence shapes).
-    if (so.patchFalloff == 0) so.startFalloff = 0;
-    so.balanceAxes = false;  // all three orientations start coherent from the map
+    if (!so.falloffEveryIteration) so.falloff = 0;
+    // (nor are the orientations' weights balanced: all three start coherent from the map;
+    // the engine turns the balance off with Guidance::modelCoords)
   }
   const int f = 1 << (so.levels - 1);
   // The engine's box: the mask's bounding box + margin on every side, each dimension

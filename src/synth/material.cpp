@@ -209,10 +209,9 @@ void RegionAtlas::configure(GuidedOptions& o) const {
   if (o.synth.taps != taps) fail("--taps {}: the region atlas was built for --taps {}", o.synth.taps, taps);
   if (o.synth.levels != levels) fail("--levels {}: the region atlas was built for --levels {}", o.synth.levels, levels);
   o.synth.exemplarSize = 0;
-  o.synth.histogramTransfer = false;
-  o.synth.colourHistogramWeight = 0;
-  o.synth.indexHistogramWeight = 0;
-  if (o.synth.patchFalloff == 0) o.synth.patchFalloff = kAtlasPatchFalloff;
+  o.synth.histograms = false;
+  o.synth.falloffEveryIteration = true;
+  if (o.synth.falloff == 0) o.synth.falloff = kAtlasPatchFalloff;
   o.colourTransfer = false;
 }
 

@@ -908,12 +908,11 @@ TEST_F(Cli, SynthScheduleSetsTheAverage) {
   EXPECT_FALSE(p.value("symmetric_footprint", true));
   EXPECT_EQ(p["iterations"], json::array({6, 4, 8}));
   EXPECT_NE(readText(dir_ / "sp" / "solid.nii.gz"), readText(dir_ / "s" / "solid.nii.gz"));
-  EXPECT_EQ(p.value("bands", 0), 2);
   EXPECT_GT(p.value("exemplar_correlation", 0.0), 0.2);
-  // --bands: one band instead of two changes the finer levels
-  p = synth("stripes.png", {"--schedule", "average", "--bands", "1"}, "s1b");
-  EXPECT_EQ(p.value("bands", 0), 1);
-  EXPECT_NE(readText(dir_ / "s1b" / "solid.nii.gz"), readText(dir_ / "s" / "solid.nii.gz"));
+  // --no-histograms: no re-weighting and no CDF transfer change the solid
+  p = synth("stripes.png", {"--schedule", "average", "--no-histograms"}, "snh");
+  EXPECT_FALSE(p.value("histograms", true));
+  EXPECT_NE(readText(dir_ / "snh" / "solid.nii.gz"), readText(dir_ / "s" / "solid.nii.gz"));
   p = synth("stripes.png", {"--schedule", "average", "--r", "0.5", "--levels", "2"}, "s2");
   EXPECT_DOUBLE_EQ(p.value("r", 0.0), 0.5);
   EXPECT_EQ(p.value("levels", 0), 2);
@@ -936,9 +935,12 @@ TEST_F(Cli, SynthScheduleSetsTheAverage) {
   expectCleanFailure(anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--schedule", "fast", "--out",
                              out.string(), "--quiet"}),
                      {"--schedule", "fast"}, out);
-  expectCleanFailure(anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--periodic", "--bands", "0", "--out",
+  expectCleanFailure(anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--periodic", "--falloff", "-1",
+                             "--out", out.string(), "--quiet"}),
+                     {"--falloff"}, out);
+  expectCleanFailure(anatex({"synth", "--exemplar", "stripes.png", "--size", "16", "--solver", "vote", "--out",
                              out.string(), "--quiet"}),
-                     {"--bands"}, out);
+                     {"--solver", "vote"}, out);
   guidedCoords();
   expectCleanFailure(anatex({"synth", "--coords", "c", "--exemplar", "stripes.png", "--schedule", "average", "--out",
                              out.string(), "--quiet"}),

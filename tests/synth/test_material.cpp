@@ -70,7 +70,7 @@ struct MaterialRun {
 constexpr int kBins = 100;  // tau bins of 0.01 (a voxel spans about 0.05 in tau here)
 
 MaterialRun runMaterial(double transitionWidth, const std::string& what, bool dither = true, double falloff = -1,
-                        bool histogramTransfer = false, double lc = 0, double li = 0) {
+                        bool histograms = false) {
   const auto t0 = std::chrono::steady_clock::now();
   const ModelCoordinates mc = mandiblePiece(0.25, transitionWidth);
   synth::RegionAtlasOptions ao;
@@ -80,10 +80,8 @@ MaterialRun runMaterial(double transitionWidth, const std::string& what, bool di
   synth::GuidedOptions go;
   go.orient = synth::Orient::None;
   atlas.configure(go);
-  if (falloff >= 0) go.synth.patchFalloff = falloff;  // experiments only
-  go.synth.histogramTransfer = histogramTransfer;
-  go.synth.colourHistogramWeight = lc;
-  go.synth.indexHistogramWeight = li;
+  if (falloff >= 0) go.synth.falloff = falloff;  // experiments only
+  go.synth.histograms = histograms;
   const Volume<float> st = atlas.transitionField(mc.regions.transition, mc.field.mask, 5);
   const synth::GuidedResult r = synth::synthesizeGuided(mc.field, mc.frames, &st, atlas.material, go);
   if (const char* png = std::getenv("ANATEX_MATERIAL_PNG")) {  // a y-z slice through the plate, x3
@@ -191,7 +189,9 @@ TEST(RegionAtlas, LayoutKeepsEveryCandidateNeighbourhoodInsideOneTile) {
   a.configure(go);
   EXPECT_EQ(go.synth.exemplarSize, 0);
   EXPECT_FALSE(go.colourTransfer);
-  EXPECT_FALSE(go.synth.histogramTransfer);
+  EXPECT_FALSE(go.synth.histograms);
+  EXPECT_TRUE(go.synth.falloffEveryIteration);
+  EXPECT_GT(go.synth.falloff, 0);
   go.synth.taps = 6;
   testutil::expectError([&] { a.configure(go); }, "--taps");
   // across tiles: same layout, recoloured to their own region's along tile
@@ -268,9 +268,8 @@ TEST(RegionAtlas, MandibleRegionsDrawTheirOwnExemplarsAndMeetSmoothly) {
     for (int k = 0; k < 2; ++k)
       std::printf("not dithered: largest jump %.2f\n", largestJump(plain, thresholds[k], 0.1, k));
     runMaterial(0.1, "no patch falloff", true, 0.0);
-    runMaterial(0.1, "histogram transfer", true, -1, true);
-    runMaterial(0.1, "engine's histogram re-weighting (1, 4)", true, -1, false, 1, 4);
-    runMaterial(0.1, "engine defaults (no falloff, transfer, re-weighting)", true, 0.0, true, 1, 4);
+    runMaterial(0.1, "engine's histograms (CDF transfer and re-weighting)", true, -1, true);
+    runMaterial(0.1, "engine defaults (no falloff, histograms)", true, 0.0, true);
   }
 }
 

@@ -14,6 +14,7 @@
 #include "anatex/io/png_io.h"
 #include "anatex/synth/metrics.h"
 #include "anatex/synth/neighbourhood.h"
+#include "anatex/synth/engine/schedule.h"
 #include "anatex/synth/synth.h"
 
 using namespace anatex;
@@ -263,26 +264,23 @@ TEST(SynthEngine, SameBytesAtOneAndTwoThreads) {
   EXPECT_FALSE(a.rgb.data == c.rgb.data);
 }
 
-// The seam options (Solver::Vote, patchFalloff): deterministic across thread counts,
-// histogram kept, and the falloff actually changes the solid.
-TEST(SynthEngine, VoteSolverAndPatchFalloffAreDeterministicAndMatchTheHistogram) {
+// The falloff in every step (SynthOptions::falloffEveryIteration, what the region atlas
+// sets): deterministic across thread counts, histogram kept, and it changes the solid.
+// With it the energy falls within each level, from the level's entry (after the
+// upsampling projection) on, and ends below the flat weighting's (same gray exemplar as
+// EnergyFallsWithinEachLevel).
+TEST(SynthEngine, FalloffInEveryStepIsDeterministicAndMatchesTheHistogram) {
   Exemplar ex;
   ex.image = blobExemplar(48, 48, 3);
   SynthOptions o = smallOptions(32, true);
-  o.solver = Solver::Vote;
-  o.patchFalloff = 0.15;
+  o.falloffEveryIteration = true;
   auto [a, b] = atOneAndTwoThreads(ex, o);
   ASSERT_EQ(a.rgb.size(), b.rgb.size());
   EXPECT_TRUE(a.rgb.data == b.rgb.data);
   expectHistogramOf(a, ex);
   SynthOptions flat = o;
-  flat.patchFalloff = 0;
-  flat.startFalloff = 0;  // flat weights in every iteration
+  flat.falloff = 0;  // flat weights in every step
   EXPECT_FALSE(synthesize(ex, flat).rgb.data == a.rgb.data);
-  // The falloff with the default solver: the energy falls within each level, from the
-  // level's entry (after the upsampling projection) on, and ends below the flat
-  // weighting's (same gray exemplar as EnergyFallsWithinEachLevel).
-  o.solver = Solver::Best;
   o.iterations = {4, 3};
   Exemplar gray;
   gray.image = blobExemplar(48, 48, 1);
@@ -291,12 +289,11 @@ TEST(SynthEngine, VoteSolverAndPatchFalloffAreDeterministicAndMatchTheHistogram)
   for (std::size_t i = 1; i < r.iterations.size(); ++i)
     if (r.iterations[i].level == r.iterations[i - 1].level)
       EXPECT_LE(r.iterations[i].energy, r.iterations[i - 1].energy * 1.02) << "iteration record " << i;
-  flat.solver = Solver::Best;
   flat.iterations = o.iterations;
   EXPECT_LT(r.iterations.back().energy, synthesize(gray, flat).iterations.back().energy);
   SynthOptions bad;
-  bad.patchFalloff = -1;
-  EXPECT_THROW(bad.validate(), Error);
+  bad.falloff = -1;
+  expectRejectedNaming(bad, "--falloff");
 }
 
 // Every level of K iterations records K + 1 energies: record 0 measures the solid the
@@ -492,8 +489,7 @@ TEST(SynthGuidance, TransitionValuesRestrictCandidates) {
   SynthOptions o = smallOptions(16, true);
   o.levels = 1;
   o.iterations = {3};
-  o.histogramTransfer = false;
-  o.colourHistogramWeight = 0;
+  o.histograms = false;
   Grid g;
   g.size = {16, 16, 16};
   Volume<float> st(g, 1.f);
@@ -610,7 +606,7 @@ TEST(SynthEngine, DefaultHasNoLatticeAlignedSeams) {
   const SeamCase c;
   nlohmann::json def = c.figures(c.o);
   SynthOptions flat = c.o;
-  flat.startFalloff = 0;
+  flat.falloff = 0;
   nlohmann::json old = c.figures(flat);
   const double pDef = def["gradient"]["parity_worst"].get<double>(), pOld = old["gradient"]["parity_worst"].get<double>();
   const double aDef = def["axis_aligned_edges"]["2"]["ratio"].get<double>();
@@ -631,7 +627,7 @@ TEST(SynthEngine, DefaultHasNoLatticeAlignedSeams) {
 TEST(SynthEngine, SymmetricFootprintLeavesNoLatticeSeamsWithFlatWeights) {
   const SeamCase c;
   SynthOptions flat = c.o;
-  flat.startFalloff = 0;
+  flat.falloff = 0;
   SynthOptions sym = flat;
   sym.symmetricFootprint = true;
   auto parity = [&](const SynthOptions& opt) { return c.figures(opt)["gradient"]["parity_worst"].get<double>(); };
@@ -657,71 +653,67 @@ TEST(SynthEngine, SymmetricFootprintLeavesNoLatticeSeamsWithFlatWeights) {
   }
 }
 
-// The start falloff and the axis balance are deterministic across thread counts and keep
-// the histogram (with the vote solver too), and each changes the solid.
-TEST(SynthEngine, StartFalloffAndAxisBalanceAreDeterministic) {
+// The schedule (engine/schedule.h): which steps use the falloff, the repeats' blend and
+// the band transfer, per solver; the default falloff is deterministic, keeps the
+// histogram and changes the solid.
+TEST(SynthEngine, ScheduleAndStartFalloff) {
+  SynthOptions o;  // Solver::Best, 3 levels, 6 3 2
+  std::vector<engine::LevelPlan> plan = engine::schedule(o, {});
+  ASSERT_EQ(plan.size(), 3u);
+  EXPECT_TRUE(plan[0].ann);
+  EXPECT_FALSE(plan[1].ann);
+  ASSERT_EQ(plan[0].steps.size(), 6u);
+  ASSERT_EQ(plan[1].steps.size(), 4u);  // the projection, then 3 iterations
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(plan[0].steps[i].solve.falloff > 0, i < 3) << i;
+  EXPECT_GT(plan[1].steps[0].solve.falloff, 0);  // the projection
+  EXPECT_EQ(plan[1].steps[0].iteration, -1);
+  for (int i = 1; i < 4; ++i) EXPECT_EQ(plan[1].steps[i].solve.falloff, 0) << i;
+  for (const auto& P : plan)
+    for (std::size_t i = 0; i < P.steps.size(); ++i) {
+      EXPECT_EQ(P.steps[i].solve.axisBlend, &P == &plan.back() && i + 1 == P.steps.size());
+      EXPECT_FALSE(P.steps[i].bandTransfer);
+    }
+  EXPECT_EQ(plan[2].finalKey, 3);
+  // with frames the blend is off
+  Grid g;
+  g.size = {64, 64, 64};
+  Volume<Mat3f> frames(g, Mat3f{1, 0, 0, 0, 1, 0, 0, 0, 1});
+  Guidance gd;
+  gd.frames = &frames;
+  EXPECT_FALSE(engine::schedule(o, gd).back().steps.back().solve.axisBlend);
+  // the average schedule with 3 levels: the finest level's last 4 of 8 iterations flat
+  SynthOptions avg;
+  useAverageSchedule(avg, 3);
+  plan = engine::schedule(avg, {});
+  ASSERT_EQ(plan[2].steps.size(), 9u);
+  for (int i = 1; i < 9; ++i) EXPECT_EQ(plan[2].steps[i].solve.falloff > 0, i <= 4) << i;
+  for (const auto& s : plan[0].steps) EXPECT_GT(s.solve.falloff, 0);
+  EXPECT_FALSE(plan[0].ann);
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(plan[0].steps[i].bandTransfer, i == 4) << i;
+  for (const auto& s : plan[1].steps) EXPECT_TRUE(s.bandTransfer);
+  for (const auto& P : plan)
+    for (const auto& s : P.steps) EXPECT_FALSE(s.solve.axisBlend);
+  // the falloff: deterministic, histogram kept, and it changes the solid
   Exemplar ex;
   ex.image = blobExemplar(48, 48, 3);
-  SynthOptions o = smallOptions(32, true);
-  o.startFalloffIterations = {2, 1};
-  auto [a, b] = atOneAndTwoThreads(ex, o);
+  SynthOptions so = smallOptions(32, true);
+  auto [a, b] = atOneAndTwoThreads(ex, so);
   EXPECT_TRUE(a.rgb.data == b.rgb.data);
   expectHistogramOf(a, ex);
-  SynthOptions noFalloff = o, noBalance = o;
-  noFalloff.startFalloff = 0;
-  noBalance.balanceAxes = false;
+  SynthOptions noFalloff = so;
+  noFalloff.falloff = 0;
   EXPECT_FALSE(synthesize(ex, noFalloff).rgb.data == a.rgb.data);
-  EXPECT_FALSE(synthesize(ex, noBalance).rgb.data == a.rgb.data);
-  SynthOptions bad;
-  bad.startFalloff = -0.1;
-  EXPECT_THROW(bad.validate(), Error);
-  bad = SynthOptions{};
-  bad.startFalloffIterations = {-1, 1};
-  EXPECT_THROW(bad.validate(), Error);
+  // a plan of one's own must fit the options
+  plan = engine::schedule(so, {});
+  plan.back().steps.pop_back();
+  EXPECT_THROW(engine::Session({&ex, &ex, &ex}, so, {}, plan), Error);
 }
 
-// The lattice jitter (seam round 3): the same bytes at one and two threads (RGB, bounded
-// and periodic), the histogram kept, the solid changed, energies as low as without it, and
-// the option check names the flag.
-TEST(SynthEngine, LatticeJitterIsDeterministic) {
-  Exemplar rgb;
-  rgb.image = blobExemplar(48, 48, 3);
-  SynthOptions o = smallOptions(32, true);
-  o.iterations = {3, 3};
-  SynthOptions bounded = o;
-  bounded.periodic = false;
-  bounded.levels = 1;
-  bounded.iterations = {4};
-  SynthOptions jitter = o, jitterBounded = bounded, slices = o, slicesBounded = bounded;
-  jitter.latticeJitter = jitterBounded.latticeJitter = LatticeJitter::Iteration;
-  slices.latticeJitter = slicesBounded.latticeJitter = LatticeJitter::Slice;
-  const std::vector<std::pair<SynthOptions, SynthOptions>> cases = {
-      {jitter, o}, {jitterBounded, bounded}, {slices, o}, {slicesBounded, bounded}};
-  for (const auto& [s, ref] : cases) {
-    auto [a, b] = atOneAndTwoThreads(rgb, s);
-    EXPECT_TRUE(a.rgb.data == b.rgb.data);
-    EXPECT_FALSE(a.rgb.data == synthesize(rgb, ref).rgb.data);
-    expectHistogramOf(a, rgb);
-  }
-  // The jittered searches still find matches as good as the fixed lattice's: each level's
-  // output energy within 10 % of the unjittered run's.
-  const SynthResult f = synthesize(rgb, o);
-  for (const SynthOptions& s : {jitter, slices}) {
-    const SynthResult j = synthesize(rgb, s);
-    ASSERT_EQ(j.levels.size(), f.levels.size());
-    for (std::size_t l = 0; l < j.levels.size(); ++l) EXPECT_LT(j.levels[l].finalEnergy, 1.1 * f.levels[l].finalEnergy);
-  }
-  SynthOptions bad;
-  bad.latticeJitter = LatticeJitter::Slice;
-  bad.step = 1;
-  expectRejectedNaming(bad, "--lattice-jitter");
-}
-
-// The final blend (default: the finest level's last iteration blends the orientations'
-// best proposals at voxels that would repeat their lower neighbour's exemplar pixel):
-// fewer identical neighbours than copying everywhere, the same bytes at one and two
-// threads (RGB, and with the other streak options), and the option checks.
-TEST(SynthEngine, FinalBlendBreaksRepeatsAndIsDeterministic) {
+// The repeats' blend (engine/solve.h; the finest level's last iteration of Solver::Best
+// blends the orientations' best proposals at voxels that would repeat their lower
+// neighbour's exemplar pixel): fewer identical neighbours than the same plan copying
+// everywhere, and the same bytes at one and two threads.
+TEST(SynthEngine, RepeatsBlendBreaksRepeatsAndIsDeterministic) {
   Exemplar ex;
   ex.image = cellExemplar(64, 64, 5);
   MetricsOptions mo;
@@ -732,43 +724,20 @@ TEST(SynthEngine, FinalBlendBreaksRepeatsAndIsDeterministic) {
   mo.periodic = true;
   SynthOptions o = smallOptions(32, true);
   o.iterations = {4, 3};
-  ASSERT_EQ(o.finalBlend, 1);
-  ASSERT_EQ(o.finalBlendWhere, BlendWhere::Repeats);
-  ASSERT_EQ(o.finalBlendCap, 4.0);
-  auto equalFraction = [&](const SynthOptions& opt) {
-    nlohmann::json g = computeMetrics(toSamples(synthesize(ex, opt).gray), {&ex.image, &ex.image, &ex.image}, mo)["gradient"];
+  std::vector<engine::LevelPlan> copyPlan = engine::schedule(o, {});
+  ASSERT_TRUE(copyPlan.back().steps.back().solve.axisBlend);
+  copyPlan.back().steps.back().solve.axisBlend = false;
+  auto equalFraction = [&](const SynthResult& r) {
+    nlohmann::json g = computeMetrics(toSamples(r.gray), {&ex.image, &ex.image, &ex.image}, mo)["gradient"];
     return (g["x"]["equal_fraction"].get<double>() + g["y"]["equal_fraction"].get<double>() +
             g["z"]["equal_fraction"].get<double>()) / 3;
   };
-  SynthOptions copy = o;
-  copy.finalBlend = 0;
-  const double eDef = equalFraction(o), eCopy = equalFraction(copy);
-  std::printf("equal neighbours: final blend %.4f, copy %.4f\n", eDef, eCopy);
+  auto [b1, b2] = atOneAndTwoThreads(ex, o);
+  EXPECT_TRUE(b1.gray.data == b2.gray.data);
+  const SynthResult copy = engine::Session({&ex, &ex, &ex}, o, {}, copyPlan).run();
+  const double eDef = equalFraction(b1), eCopy = equalFraction(copy);
+  std::printf("equal neighbours: repeats' blend %.4f, copy %.4f\n", eDef, eCopy);
   EXPECT_LT(eDef, eCopy);
-  SynthOptions uncapped = o;
-  uncapped.finalBlendCap = 0;
-  auto [c1, c2] = atOneAndTwoThreads(ex, uncapped);
-  EXPECT_TRUE(c1.gray.data == c2.gray.data);
-  EXPECT_FALSE(c1.gray.data == synthesize(ex, o).gray.data);
-
-  Exemplar rgb;
-  rgb.image = blobExemplar(48, 48, 3);
-  SynthOptions s = smallOptions(32, true);
-  s.upsamplePenalty = 1;
-  s.upsampleAverage = true;
-  s.finalBlendWhere = BlendWhere::All;
-  auto [a, b] = atOneAndTwoThreads(rgb, s);
-  EXPECT_TRUE(a.rgb.data == b.rgb.data);
-  expectHistogramOf(a, rgb);
-  SynthOptions bad;
-  bad.finalBlend = -1;
-  EXPECT_THROW(bad.validate(), Error);
-  bad = SynthOptions{};
-  bad.finalBlendCap = -1;
-  EXPECT_THROW(bad.validate(), Error);
-  bad = SynthOptions{};
-  bad.upsamplePenalty = -1;
-  EXPECT_THROW(bad.validate(), Error);
 }
 
 // The average schedule at one level (useAverageSchedule(o, 1), what `--schedule average`

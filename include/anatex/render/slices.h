@@ -54,3 +54,14 @@ Image2D magnify(const Image2D& img, int factor);
 // cropped to the mask and drawn to physical proportions, `size` px on the longer side.
 Image2D texturePreview(const Volume<RGB8>& texture, const MaskVolume& mask, int size = 200);
 }  // namespace anatex
+
+namespace anatex::synth {
+struct SynthResult;
+}
+namespace anatex {
+// `anatex synth`'s preview of a cube: the exemplar, then the solid's middle slices
+// orthogonal to z (columns x, rows y), y (columns x, rows z) and x (columns y, rows z),
+// each magnified (nearest neighbour) by one integer factor so that the larger of exemplar
+// and solid is at least 256 px; RGB on white, 4 px apart.
+Image2D solidMontage(const Image2D& exemplar, const synth::SynthResult& solid);
+}  // namespace anatex

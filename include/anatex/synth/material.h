@@ -54,14 +54,15 @@
 //   * GuidedOptions::colourTransfer = false: the tiles are recoloured per region here;
 //     the driver's transfer would recolour the whole across atlas to the whole along
 //     atlas;
-//   * synth.histogramTransfer = false and colourHistogramWeight = indexHistogramWeight =
-//     0: the engine's CDF transfer and histogram re-weighting compare the solid with the
+//   * synth.histograms = false: the engine's CDF transfer and histogram re-weighting
+//     compare the solid with the
 //     whole atlas, every tile with its area, not with its own region's tile. Where a
 //     region's share of the volume differs from its tile's share of the atlas, this
 //     recolours regions (the CDF transfer) and pulls the region borders toward the tiles
 //     of the smaller regions (the re-weighting penalises the over-used tile of a large
 //     region);
-//   * synth.patchFalloff = kAtlasPatchFalloff when it is 0: the engine tests eq. 2 at the
+//   * synth.falloffEveryIteration = true (synth.falloff = kAtlasPatchFalloff when it is
+//     0): the engine tests eq. 2 at the
 //     centre of each neighbourhood only, and a matched neighbourhood proposes its tile's
 //     colours to all taps x taps voxels around it, up to taps/2 voxels into the next
 //     region; the falloff lets the nearest neighbourhoods win;
@@ -108,7 +109,8 @@ namespace anatex::synth {
 inline constexpr float kAtlasSentinel = -1e9f;
 // Default threshold, as a fraction of the tile spacing 1/(R-1).
 inline constexpr float kAtlasThresholdFraction = 0.9f;
-// The patch falloff (SynthOptions::patchFalloff, sigma in taps) configure() sets.
+// The falloff (SynthOptions::falloff, sigma in taps, in every step) configure() sets when
+// the options have none.
 inline constexpr double kAtlasPatchFalloff = 0.15;
 
 struct RegionAtlasOptions {
@@ -134,8 +136,8 @@ struct RegionAtlas {
   double ditherCell = 0;
 
   // Sets what the engine needs for this atlas (see the file comment): exemplarSize 0;
-  // colourTransfer, histogramTransfer and the histogram re-weighting off; patchFalloff
-  // kAtlasPatchFalloff unless set. Throws when o's taps or levels differ from the
+  // colourTransfer and the engine's histograms off; the falloff in every step
+  // (kAtlasPatchFalloff unless one is set). Throws when o's taps or levels differ from the
   // atlas's (the error names --taps / --levels).
   void configure(GuidedOptions& o) const;
   // The colour statistics of each region's along tile (exemplarRegionStats), index r-1:
