@@ -37,6 +37,25 @@ double ownFigure(const ExemplarLevel& E, int taps) {
   return cnt ? sum / cnt : 0.0;
 }
 
+// Every pixel of an image of 3 or more channels has R = G = B.
+bool grayAsRgb(const Image2D& im) {
+  if (im.channels < 3) return false;
+  const std::size_t P = static_cast<std::size_t>(im.width) * im.height;
+  for (std::size_t p = 0; p < P; ++p) {
+    const std::uint8_t* px = &im.pixels[p * im.channels];
+    if (px[0] != px[1] || px[0] != px[2]) return false;
+  }
+  return true;
+}
+
+// The first channel of an image, as a gray image.
+Image2D firstChannel(const Image2D& im) {
+  Image2D g(im.width, im.height, 1);
+  const std::size_t P = static_cast<std::size_t>(im.width) * im.height;
+  for (std::size_t p = 0; p < P; ++p) g.pixels[p] = im.pixels[p * im.channels];
+  return g;
+}
+
 }  // namespace
 
 ExemplarSet::ExemplarSet(const std::array<const Exemplar*, 3>& ex, const SynthOptions& o, const Progress& progress) {
@@ -61,13 +80,17 @@ ExemplarSet::ExemplarSet(const std::array<const Exemplar*, 3>& ex, const SynthOp
     if (e == 0) feature = hasF;
     else if (hasF != feature) fail("either every exemplar has a feature mask or none (--feature)");
   }
+  outputC_ = colourC_;
+  bool gray = colourC_ == 3;
+  for (const Exemplar* E : list) gray = gray && grayAsRgb(E->image);
+  if (gray) colourC_ = 1;  // synthesised as one channel, written as RGB
   C_ = colourC_ + (feature ? 1 : 0);
   levels_.resize(list.size());
   hasTransition_.assign(list.size(), false);
   const int L = o.levels;
   for (std::size_t e = 0; e < list.size(); ++e) {
     const Exemplar& E = *list[e];
-    FloatImage colour = downsampleToMaxSide(toFloat(E.image), o.exemplarSize);
+    FloatImage colour = downsampleToMaxSide(toFloat(gray ? firstChannel(E.image) : E.image), o.exemplarSize);
     FloatImage full(colour.width, colour.height, C_);
     for (int y = 0; y < colour.height; ++y)
       for (int x = 0; x < colour.width; ++x)

@@ -182,8 +182,8 @@ SynthResult Session::run(const Progress& progress) {
   // Output.
   Grid grid;
   grid.size = S.d;
-  result.channels = ex.colourChannels();
-  const int C = S.C;
+  result.channels = ex.outputChannels();
+  const int C = S.C, cc = ex.colourChannels();  // cc 1 with channels 3: gray exemplars saved as RGB
   const std::size_t V = S.voxelCount();
   auto outside = [&](std::size_t v) { return g_.mask && !g_.mask->data[v]; };
   auto q8 = [](float x) { return static_cast<std::uint8_t>(std::clamp(std::lround(x), 0L, 255L)); };
@@ -193,7 +193,7 @@ SynthResult Session::run(const Progress& progress) {
   } else {
     result.rgb = Volume<RGB8>(grid);
     for (std::size_t v = 0; v < V; ++v)
-      for (int ch = 0; ch < 3; ++ch) result.rgb.data[v][ch] = outside(v) ? 0 : q8(S.val[v * C + ch]);
+      for (int ch = 0; ch < 3; ++ch) result.rgb.data[v][ch] = outside(v) ? 0 : q8(S.val[v * C + (cc == 3 ? ch : 0)]);
   }
   return result;
 }

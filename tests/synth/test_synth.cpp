@@ -619,7 +619,7 @@ TEST(SynthEngine, DefaultHasNoLatticeAlignedSeams) {
   EXPECT_LT(def["spectrum"]["1"]["axes"].get<double>(), old["spectrum"]["1"]["axes"].get<double>());
 }
 
-// The symmetric footprint (--symmetric-footprint, docs/synthesis.md "Round 9"): with flat
+// The symmetric footprint (--symmetric-footprint, docs/synthesis.md, "Solve"): with flat
 // weights, where the even window's footprint leaves lattice seams (the test above), the
 // N + 1 tap footprint with half-weight ends leaves none: the parity ratio near 1, far below
 // the plain footprint's. The same bytes at one and two threads (periodic and bounded), the
@@ -744,7 +744,7 @@ TEST(SynthEngine, RepeatsBlendBreaksRepeatsAndIsDeterministic) {
 // runs for gravel) on gravel, a fine-grained exemplar:
 // Kopf's average at one level gives slices without bars, so its oblique-slice spectrum,
 // axis-aligned edge excess and gradient parity are below the multi-level `best`
-// default's (docs/synthesis.md, "Round 4"; measured at 32^3 and 64^3: oblique spectrum
+// default's (docs/synthesis.md, "Quality of the average schedule"; measured at 32^3 and 64^3: oblique spectrum
 // 0.25 against 0.38, parity 1.02 against 1.12), with the histogram kept and the same
 // bytes at one and two threads.
 TEST(SynthEngine, OneLevelAverageHasNoBarsOnGravel) {
@@ -841,7 +841,7 @@ BandRun runBandTransfer(const Exemplar& ex, int levels) {
 // The band transfer on the one-level average (gravel: structures inside a window): once,
 // in the second-to-last iteration, after the structure has formed from the random start,
 // and fitted by the last iteration. It brings the slices' fine contrast closer to the
-// exemplar's and lowers the spectrum figure (docs/synthesis.md, "Round 6": 64^3, seeds
+// exemplar's and lowers the spectrum figure (docs/synthesis.md, "Quality of the average schedule": 64^3, seeds
 // 1-3, s1 0.172 -> 0.147, sharpness 0.956 -> 0.965); the energy still falls at every
 // record, and the solid is the same at 1 and 2 threads.
 TEST(SynthEngine, BandTransferOnceSharpensTheOneLevelAverage) {
@@ -910,7 +910,7 @@ TEST(SynthEngine, AxisConsistencyOfKnownImages) {
 
 // The band transfer (SynthOptions::bandTransfer) on the average schedule's finer levels:
 // without it the average keeps the blur of the interpolated start (docs/synthesis.md,
-// "Round 4": gravel 64^3, 3 levels, spectrum axes s1 0.71 without, 0.30 with), with it
+// "Quality of the average schedule": gravel 64^3, 3 levels, spectrum axes s1 0.71 without, 0.30 with), with it
 // the finer level sharpens (the spectrum, and the slices' fine contrast against the
 // exemplar's, gradient.sharpness_mean); deterministic across thread counts, periodic and
 // bounded, histogram kept.
@@ -933,4 +933,31 @@ TEST(SynthEngine, BandTransferSharpensTheFinerLevelsOfTheAverage) {
   EXPECT_TRUE(c.gray.data == d.gray.data);
   EXPECT_FALSE(c.gray.data == a.gray.data);
   expectExemplarHistogram(c, ex, bounded.exemplarSize);
+}
+
+// Gray exemplars saved as RGB (R = G = B everywhere; issue 20) are synthesised as one
+// channel: the solid is the gray exemplar's, byte for byte, written as RGB. An exemplar
+// with one coloured pixel stays RGB.
+TEST(SynthEngine, GrayExemplarSavedAsRgbIsSynthesisedAsOneChannel) {
+  Exemplar gray, rgb;
+  gray.image = blobExemplar(48, 48, 1);
+  rgb.image = Image2D(48, 48, 3);
+  for (int y = 0; y < 48; ++y)
+    for (int x = 0; x < 48; ++x)
+      for (int c = 0; c < 3; ++c) rgb.image.at(x, y, c) = gray.image.at(x, y, 0);
+  const SynthOptions o = smallOptions(32, true);
+  const SynthResult g = synthesize(gray, o), r = synthesize(rgb, o);
+  ASSERT_EQ(g.channels, 1);
+  ASSERT_EQ(r.channels, 3);
+  ASSERT_EQ(r.rgb.size(), g.gray.size());
+  for (std::size_t v = 0; v < g.gray.size(); ++v)
+    ASSERT_TRUE(r.rgb.data[v][0] == g.gray.data[v] && r.rgb.data[v][1] == g.gray.data[v] &&
+                r.rgb.data[v][2] == g.gray.data[v])
+        << "voxel " << v;
+  EXPECT_EQ(r.pcaDims, g.pcaDims);
+  Exemplar tinted = rgb;
+  tinted.image.at(5, 7, 1) = static_cast<std::uint8_t>(tinted.image.at(5, 7, 1) ^ 1);
+  const SynthResult t = synthesize(tinted, o);
+  EXPECT_EQ(t.channels, 3);
+  EXPECT_FALSE(t.rgb.data == r.rgb.data) << "an exemplar with colour must be synthesised in three channels";
 }

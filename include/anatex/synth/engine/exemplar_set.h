@@ -11,6 +11,10 @@
 // (synth/neighbourhood.h: valid anchors, PCA to 95 % of the variance and at most 32
 // dimensions, the k-d tree and k-coherence sets of 4 partners at least taps/2 apart).
 // The optional transition image e_t is box-downsampled and pyramid-reduced alike.
+// Gray exemplars saved as RGB (every pixel of every exemplar with R = G = B, as most
+// photographs of gray textures are) are synthesised as one channel: a third of the
+// neighbourhood dimension and of the work; outputChannels() stays 3, so the solid is
+// written as the user gave the exemplars (SynthResult::rgb with R = G = B).
 //
 // The own figure of every exemplar level (LevelRecord::exemplarOwn): the mean RMS per-tap
 // distance of a deterministic sample of up to 1024 anchors to their nearest anchor at
@@ -46,6 +50,8 @@ class ExemplarSet {
   bool hasTransition(int distinct) const { return hasTransition_[distinct]; }
   int colourChannels() const { return colourC_; }
   int channels() const { return C_; }  // colour + feature
+  // The colour channels of the output: colourChannels(), or 3 for gray exemplars saved as RGB.
+  int outputChannels() const { return outputC_; }
   std::array<int, 2> finestSize() const { return finestSize_; }
 
  private:
@@ -53,7 +59,7 @@ class ExemplarSet {
   std::vector<std::vector<double>> own_;            // distinct -> level
   std::vector<bool> hasTransition_;
   std::array<int, 3> of_{-1, -1, -1};
-  int colourC_ = 0, C_ = 0;
+  int colourC_ = 0, C_ = 0, outputC_ = 0;
   std::array<int, 2> finestSize_{0, 0};
 };
 
