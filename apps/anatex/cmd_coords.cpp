@@ -28,6 +28,7 @@ struct CoordsArgs {
   std::vector<double> thresholds;
   bool thresholdsGiven = false;
   bool noStreamlines = false;
+  bool writePart = false;  // --part: part.nii.gz (nothing downstream reads it)
   bool spacingGiven = false;  // --spacing on the command line
 };
 
@@ -91,7 +92,7 @@ void runCoords(CoordsArgs& a) {
   report.stage("write", [&] {
     writeImage(out.path("x2u.nii.gz"), mc.field.x2u);
     writeImage(out.path("mask.nii.gz"), mc.field.mask);
-    writeImage(out.path("part.nii.gz"), mc.field.part);
+    if (a.writePart) writeImage(out.path("part.nii.gz"), mc.field.part);
     writeImage(out.path("du.nii.gz"), mc.frames.du);
     writeImage(out.path("dv.nii.gz"), mc.frames.dv);
     writeImage(out.path("dtau.nii.gz"), mc.frames.dtau);
@@ -145,6 +146,7 @@ void registerCoords(CLI::App& app) {
   sub->add_option("--seed-spacing", a->opt.streamlines.seedSpacing, "Streamline seed spacing in mm")
       ->capture_default_str();
   sub->add_flag("--no-streamlines", a->noStreamlines, "Skip the du streamlines");
+  sub->add_flag("--part", a->writePart, "Also write part.nii.gz (side 0 / side 1 / crest of every voxel)");
   addCommonOptions(sub, a->common);
   sub->callback([a] { runCoords(*a); });
 }

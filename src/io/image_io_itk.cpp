@@ -4,6 +4,7 @@
 #include <fstream>
 
 #include <zlib.h>
+#include <unistd.h>
 
 #include <itkGDCMImageIO.h>
 #include <itkGDCMSeriesFileNames.h>
@@ -17,6 +18,7 @@
 #include <itkVector.h>
 
 #include "anatex/core/error.h"
+#include "anatex/io/gzip.h"
 #include "anatex/io/image_io.h"
 
 namespace fs = std::filesystem;
@@ -337,18 +339,33 @@ void writeImage(const fs::path& path, const Volume<T>& volume) {
     fs::path parent = path.parent_path().empty() ? fs::path(".") : path.parent_path();
     if (!fs::is_directory(parent, ec)) fail("{}: cannot write image: folder {} does not exist", file, parent.string());
   }
+  // .nii.gz: ITK writes the plain .nii beside it, which io/gzip.h compresses (ITK's NIfTI
+  // writer deflates at zlib's default level whatever it is asked for, 3x slower).
+  const bool niiGz = file.size() > 7 && file.compare(file.size() - 7, 7, ".nii.gz") == 0;
+  const std::string itkFile = niiGz ? fmt::format("{}.{}.tmp.nii", file, ::getpid()) : file;
   try {
     auto writer = itk::ImageFileWriter<ImageT>::New();
-    writer->SetFileName(file);
+    writer->SetFileName(itkFile);
     writer->SetInput(img);
-    writer->SetUseCompression(true);
+    writer->SetUseCompression(!niiGz);
     writer->Update();
   } catch (const itk::ExceptionObject& e) {
+    std::error_code ec;
+    if (niiGz) fs::remove(itkFile, ec);
     fail("{}: cannot write image: {}", file, oneLine(e.GetDescription()));
   }
   // Some ITK writers (NIfTI) report a failed open on stderr only.
   std::error_code ec;
-  if (!fs::exists(path, ec) || fs::file_size(path, ec) == 0) fail("{}: cannot write image", file);
+  if (!fs::exists(itkFile, ec) || fs::file_size(itkFile, ec) == 0) fail("{}: cannot write image", file);
+  if (niiGz) {
+    std::string bytes;
+    {
+      std::ifstream in(itkFile, std::ios::binary);
+      bytes.assign(std::istreambuf_iterator<char>(in), {});
+    }
+    fs::remove(itkFile, ec);
+    writeGzip(path, bytes.data(), bytes.size());
+  }
 }
 
 #define ANATEX_IO_INSTANTIATE(T)                              \

@@ -1,6 +1,8 @@
 #include "anatex/io/mesh_io.h"
 
 #include <charconv>
+#include <cstdint>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -54,6 +56,19 @@ void writeVtk(const std::filesystem::path& path, const TriMesh& mesh) {
   checkWritten(f, path);
 }
 
+namespace {
+// Legacy VTK BINARY data are big-endian.
+template <class T>
+void putBigEndian(std::ostream& f, T v) {
+  static_assert(sizeof(T) == 4);
+  std::uint32_t u;
+  std::memcpy(&u, &v, 4);
+  const unsigned char b[4] = {static_cast<unsigned char>(u >> 24), static_cast<unsigned char>(u >> 16),
+                              static_cast<unsigned char>(u >> 8), static_cast<unsigned char>(u)};
+  f.write(reinterpret_cast<const char*>(b), 4);
+}
+}  // namespace
+
 void writeVtk(const std::filesystem::path& path, const Polylines& lines) {
   auto f = openOut(path);
   std::size_t points = 0, cells = 0;
@@ -61,19 +76,22 @@ void writeVtk(const std::filesystem::path& path, const Polylines& lines) {
     points += l.size();
     if (!l.empty()) cells += 1;
   }
-  f << "# vtk DataFile Version 3.0\nanatex polylines (world LPS mm)\nASCII\nDATASET POLYDATA\n";
+  // BINARY: a du streamline field of a large grid is some 10^7 points, which take minutes
+  // to print as text (ParaView, VTK and 3D Slicer read both).
+  f << "# vtk DataFile Version 3.0\nanatex polylines (world LPS mm)\nBINARY\nDATASET POLYDATA\n";
   f << "POINTS " << points << " float\n";
   for (const auto& l : lines.lines)
-    for (const auto& p : l) f << p[0] << ' ' << p[1] << ' ' << p[2] << '\n';
-  f << "LINES " << cells << ' ' << points + cells << '\n';
+    for (const auto& p : l)
+      for (int c = 0; c < 3; ++c) putBigEndian(f, static_cast<float>(p[c]));
+  f << "\nLINES " << cells << ' ' << points + cells << '\n';
   std::size_t base = 0;
   for (const auto& l : lines.lines) {
     if (l.empty()) continue;
-    f << l.size();
-    for (std::size_t i = 0; i < l.size(); ++i) f << ' ' << base + i;
-    f << '\n';
+    putBigEndian(f, static_cast<std::int32_t>(l.size()));
+    for (std::size_t i = 0; i < l.size(); ++i) putBigEndian(f, static_cast<std::int32_t>(base + i));
     base += l.size();
   }
+  f << '\n';
   checkWritten(f, path);
 }
 

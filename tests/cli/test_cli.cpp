@@ -273,7 +273,7 @@ TEST_F(Cli, CoordsOnAPhantomModelWritesEveryOutput) {
   const fs::path p = phantom("scm", "p");
   const fs::path out = preparedOut();
   const Result r = anatex({"coords", "--mrep", "p/model.mrep.json", "--reference", "p/ct.nii.gz", "--out", "out",
-                           "--seed", "3"});
+                           "--seed", "3", "--part"});
   ASSERT_EQ(r.rc, 0) << r.describe();
   std::set<std::string> expect = {"old.txt"};
   for (const char* f : {"x2u.nii.gz", "mask.nii.gz", "part.nii.gz", "du.nii.gz", "dv.nii.gz", "dtau.nii.gz",

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <random>
 #include <set>
@@ -188,10 +189,23 @@ TEST_F(Files, VtkPolydataCountsAgreeWithTheMesh) {
   pl.lines = {{{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}, {}, {{5, 5, 5}, {6, 6, 6}}};
   writeVtk(dir_ / "l.vtk", pl);
   const std::string l = readText(dir_ / "l.vtk");
-  EXPECT_NE(l.find("POINTS 5 float"), std::string::npos);
-  EXPECT_NE(l.find("LINES 2 7"), std::string::npos) << l;
-  EXPECT_NE(l.find("\n3 0 1 2\n"), std::string::npos);
-  EXPECT_NE(l.find("\n2 3 4\n"), std::string::npos);
+  // polylines are legacy VTK BINARY: big-endian float32 points, int32 cells
+  ASSERT_NE(l.find("BINARY\nDATASET POLYDATA\nPOINTS 5 float\n"), std::string::npos);
+  auto be = [&](std::size_t at) {
+    const auto* b = reinterpret_cast<const unsigned char*>(l.data() + at);
+    return (std::uint32_t(b[0]) << 24) | (std::uint32_t(b[1]) << 16) | (std::uint32_t(b[2]) << 8) | b[3];
+  };
+  const std::size_t pts = l.find("POINTS 5 float\n") + 15;
+  float x;
+  const std::uint32_t u = be(pts + 3 * 4);  // the second point's x
+  std::memcpy(&x, &u, 4);
+  EXPECT_EQ(x, 1.0f);
+  const std::size_t cells = l.find("\nLINES 2 7\n", pts + 60);
+  ASSERT_EQ(cells, pts + 60) << "5 points of 3 floats, then the cells";
+  const std::size_t c0 = cells + 11;
+  const std::vector<std::uint32_t> want = {3, 0, 1, 2, 2, 3, 4};
+  for (std::size_t i = 0; i < want.size(); ++i) EXPECT_EQ(be(c0 + 4 * i), want[i]) << i;
+  EXPECT_EQ(l.size(), c0 + 4 * want.size() + 1);
   const fs::path nowhere = dir_ / "missing-folder" / "x.vtk";
   expectError([&] { writeVtk(nowhere, pl); }, nowhere.string());
 }

@@ -17,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include "anatex/core/error.h"
+#include "anatex/core/parallel.h"
 #include "anatex/io/image_io.h"
 #include "test_util.h"
 
@@ -541,3 +542,61 @@ TEST_F(ImageIo, FolderWithoutDicomNamesTheFolder) {
 }
 
 }  // namespace
+
+namespace {
+// The offsets of the gzip members of a file (io/gzip.h: one per kGzipChunk of input).
+std::vector<std::size_t> gzipMembers(const std::string& bytes) {
+  std::vector<std::size_t> at;
+  std::size_t pos = 0;
+  while (pos < bytes.size()) {
+    if (bytes.size() - pos < 18 || static_cast<unsigned char>(bytes[pos]) != 0x1f ||
+        static_cast<unsigned char>(bytes[pos + 1]) != 0x8b)
+      break;
+    at.push_back(pos);
+    // inflate this member to find where it ends
+    z_stream z{};
+    inflateInit2(&z, 15 + 16);
+    std::vector<unsigned char> sink(1 << 16);
+    z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(bytes.data() + pos));
+    z.avail_in = static_cast<uInt>(bytes.size() - pos);
+    int rc = Z_OK;
+    while (rc == Z_OK) {
+      z.next_out = sink.data();
+      z.avail_out = static_cast<uInt>(sink.size());
+      rc = inflate(&z, Z_NO_FLUSH);
+    }
+    const std::size_t used = (bytes.size() - pos) - z.avail_in;
+    inflateEnd(&z);
+    if (rc != Z_STREAM_END) break;
+    pos += used;
+  }
+  return at;
+}
+}  // namespace
+
+// .nii.gz is written at zlib level 1 in parallel chunks, one gzip member each (io/gzip.h):
+// ITK reads the file back exactly, the members cover the whole file, and the bytes do not
+// depend on the thread count.
+TEST_F(ImageIo, NiftiGzIsWrittenInGzipMembersThatReadBackExactly) {
+  anatex::Grid g;
+  g.size = {96, 96, 160};  // 5.6 MiB of floats: two members
+  anatex::Volume<float> v(g, 0.f);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1, 1);
+  for (float& x : v.data) x = u(rng);
+  anatex::setThreadCount(1);
+  anatex::writeImage(dir_ / "a.nii.gz", v);
+  anatex::setThreadCount(2);
+  anatex::writeImage(dir_ / "b.nii.gz", v);
+  anatex::setThreadCount(0);
+  const std::string a = readBytes(dir_ / "a.nii.gz"), b = readBytes(dir_ / "b.nii.gz");
+  EXPECT_EQ(a, b);
+  const auto members = gzipMembers(a);
+  EXPECT_EQ(members.size(), 2u);
+  const auto back = anatex::readImage<float>(dir_ / "a.nii.gz");
+  EXPECT_TRUE(back.data == v.data);
+  EXPECT_TRUE(anatex::sameGrid(back.grid, v.grid));
+  // no temporary file is left beside it
+  for (const auto& e : fs::directory_iterator(dir_))
+    EXPECT_EQ(e.path().string().find(".tmp."), std::string::npos) << e.path();
+}
