@@ -18,6 +18,7 @@
 
 #include "anatex/core/system.h"
 #include "anatex/io/report.h"
+#include "cli_bench.h"
 
 using namespace anatex;
 namespace fs = std::filesystem;
@@ -52,19 +53,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "run %d: %.1f s\n", r + 1, secs.back());
   }
   fs::remove_all(tmp);
-  std::vector<double> sorted = secs;
-  std::sort(sorted.begin(), sorted.end());
-  const double median = sorted[sorted.size() / 2];
-  const std::size_t mi = std::find(secs.begin(), secs.end(), median) - secs.begin();
-  nlohmann::json j;
-  j["benchmark"] = "coords_cli_ellipsoid_273x221x141";
-  j["machine"] = machineDescription();
-  j["runs"] = runs;
-  j["seconds_runs"] = secs;
-  j["seconds_median"] = median;
-  j["stages_of_median_run"] = reports[mi]["stages"];
-  j["peak_memory_mb"] = reports[mi]["peak_memory_mb"];
-  j["threads"] = reports[mi]["threads"];
+  const nlohmann::json j = bench::cliRunsJson("coords_cli_ellipsoid_273x221x141", secs, reports);
   writeJson(outPath, j);
   std::printf("%s\n", j.dump(2).c_str());
   return 0;
