@@ -69,6 +69,12 @@ bool JsonFile::getBool(const json& j, const std::string& field) const {
   return j.get<bool>();
 }
 
+std::uint64_t JsonFile::getUnsigned(const json& j, const std::string& field) const {
+  if (!j.is_number_unsigned() && !(j.is_number_integer() && j.get<long long>() >= 0))
+    bad(field, "expected a non-negative integer, got " + jsonTypeName(j));
+  return j.get<std::uint64_t>();
+}
+
 Vec3 JsonFile::getVec3(const json& j, const std::string& field) const {
   if (!j.is_array() || j.size() != 3) bad(field, "expected a list of 3 numbers");
   Vec3 v;
@@ -88,8 +94,10 @@ RGB8 JsonFile::getRgb(const json& j, const std::string& field) const {
   return c;
 }
 
-ExemplarSpec parseExemplarSpec(const JsonFile& c, const json& j, const std::string& field, const fs::path& dir) {
+ExemplarSpec parseExemplarSpec(const JsonFile& c, const json& j, const std::string& field, const fs::path& dir,
+                               const ExemplarLook& look) {
   ExemplarSpec e;
+  e.look = look;
   e.text = c.getString(j, field);
   if (e.text.rfind("generated:", 0) == 0) {
     e.generated = e.text.substr(10);
@@ -108,6 +116,28 @@ void parseExemplarLook(const JsonFile& c, const json& j, const std::string& fiel
     look.period = c.getNumber(j["period"], subField(field, "period"));
     if (!(look.period >= 2 && look.period <= 64)) c.bad(subField(field, "period"), "must be in [2, 64] px");
   }
+}
+
+ExemplarSpec parseExemplarField(const JsonFile& c, const json& j, const std::string& field, const fs::path& dir,
+                                const ExemplarLook& look) {
+  if (j.is_string()) return parseExemplarSpec(c, j, field, dir, look);
+  if (!j.is_object())
+    c.bad(field, "expected an exemplar (a string) or an object {\"exemplar\": ..., \"colour\", \"period\", \"seed\"}, got " +
+                     jsonTypeName(j));
+  c.expectObject(j, field, {"exemplar", "colour", "period", "seed"});
+  if (!j.contains("exemplar")) c.bad(subField(field, "exemplar"), "missing (an image path or generated:stripes/blobs)");
+  ExemplarSpec e = parseExemplarSpec(c, j["exemplar"], subField(field, "exemplar"), dir, look);
+  parseExemplarLook(c, j, field, e.look);
+  parseExemplarSeed(c, j, field, e);
+  return e;
+}
+
+void parseExemplarSeed(const JsonFile& c, const json& j, const std::string& field, ExemplarSpec& e) {
+  if (!j.contains("seed")) return;
+  const std::string f = subField(field, "seed");
+  const std::uint64_t seed = c.getUnsigned(j["seed"], f);
+  if (e.generated.empty()) c.bad(f, "only generated exemplars take a seed (" + e.text + " is an image file)");
+  e.seed = seed;
 }
 
 void checkExemplarFile(const JsonFile& c, const ExemplarSpec& e, const std::string& field) {

@@ -337,28 +337,28 @@ MaskVolume regionsOutsideBands(const MaskVolume& regions, const Volume<float>& s
 RegionExemplar parseRegionExemplar(const JsonFile& c, const json& j, const std::string& field, const fs::path& dir,
                                    const ExemplarLook& defaults, bool allowName) {
   RegionExemplar r;
-  r.look = defaults;
   if (j.is_string()) {
     r.field = field;
-    r.exemplar = parseExemplarSpec(c, j, field, dir);
-    r.acrossLook = r.look;
+    r.exemplar = parseExemplarSpec(c, j, field, dir, defaults);
     return r;
   }
   if (!j.is_object())
     c.bad(field, "expected an exemplar (a string) or an object {\"exemplar\": ...}, got " + jsonTypeName(j));
-  std::set<std::string> known{"exemplar", "exemplar_across", "colour", "period"};
+  std::set<std::string> known{"exemplar", "exemplar_across", "colour", "period", "seed"};
   if (allowName) known.insert("name");
   c.expectObject(j, field, known);
   if (j.contains("name")) r.name = c.getString(j["name"], subField(field, "name"));
+  ExemplarLook look = defaults;
+  parseExemplarLook(c, j, field, look);
   r.field = subField(field, "exemplar");
   if (!j.contains("exemplar")) c.bad(r.field, "missing (an image path or generated:stripes/blobs)");
-  r.exemplar = parseExemplarSpec(c, j["exemplar"], r.field, dir);
+  r.exemplar = parseExemplarSpec(c, j["exemplar"], r.field, dir, look);
+  parseExemplarSeed(c, j, field, r.exemplar);
   if (j.contains("exemplar_across")) {
     r.fieldAcross = subField(field, "exemplar_across");
-    r.exemplarAcross = parseExemplarSpec(c, j["exemplar_across"], r.fieldAcross, dir);
+    r.exemplarAcross = parseExemplarSpec(c, j["exemplar_across"], r.fieldAcross, dir, look);
+    if (r.exemplar.seed && !r.exemplarAcross->generated.empty()) r.exemplarAcross->seed = *r.exemplar.seed + 1;
   }
-  parseExemplarLook(c, j, field, r.look);
-  r.acrossLook = r.look;
   return r;
 }
 
@@ -367,8 +367,9 @@ void checkRegionExemplarFiles(const JsonFile& c, const RegionExemplar& r) {
   if (r.exemplarAcross) checkExemplarFile(c, *r.exemplarAcross, r.fieldAcross);
 }
 
-Image2D makeExemplar(const ExemplarSpec& e, const ExemplarLook& look, int size, std::uint64_t seed,
-                     const std::string& field) {
+Image2D makeExemplar(const ExemplarSpec& e, int size, std::uint64_t derivedSeed, const std::string& field) {
+  const ExemplarLook& look = e.look;
+  const std::uint64_t seed = e.seed.value_or(derivedSeed);
   if (e.generated == "stripes") return stripeExemplar(size, look.period, look.colour, seed);
   if (e.generated == "blobs") return blobExemplar(size, look.period, look.colour, seed);
   if (e.generated == "ribbons")  // bundles 3 periods long, or as long as the exemplar allows
@@ -387,11 +388,11 @@ RegionImages makeRegionImages(const std::vector<RegionExemplar>& regions, int ge
   for (const auto& r : regions) anyAcross = anyAcross || r.exemplarAcross.has_value();
   for (std::size_t k = 0; k < regions.size(); ++k) {
     const RegionExemplar& r = regions[k];
-    im.along.push_back(makeExemplar(r.exemplar, r.look, generatedSize, seed + 2 * k, file + ": " + r.field));
+    im.along.push_back(makeExemplar(r.exemplar, generatedSize, seed + 2 * k, file + ": " + r.field));
     if (anyAcross)
-      im.across.push_back(r.exemplarAcross ? makeExemplar(*r.exemplarAcross, r.acrossLook, generatedSize,
-                                                          seed + 2 * k + 1, file + ": " + r.fieldAcross)
-                                           : im.along.back());
+      im.across.push_back(r.exemplarAcross
+                              ? makeExemplar(*r.exemplarAcross, generatedSize, seed + 2 * k + 1, file + ": " + r.fieldAcross)
+                              : im.along.back());
   }
   return im;
 }

@@ -290,8 +290,8 @@ TEST(MaterialFile, ReadsRegionsAndResolvesPathsAgainstItsFolder) {
   EXPECT_EQ(m.regions[0].exemplar.path, (dir / "ex" / "a.png").lexically_normal());
   EXPECT_EQ(m.regions[0].exemplarAcross->generated, "blobs");
   EXPECT_EQ(m.regions[1].exemplar.generated, "stripes");
-  EXPECT_EQ(m.regions[1].look.colour, (RGB8{236, 222, 196}));
-  EXPECT_DOUBLE_EQ(m.regions[1].look.period, 5);
+  EXPECT_EQ(m.regions[1].exemplar.look.colour, (RGB8{236, 222, 196}));
+  EXPECT_DOUBLE_EQ(m.regions[1].exemplar.look.period, 5);
   EXPECT_FLOAT_EQ(*m.transitionThreshold, 0.8f);
   const synth::RegionImages im = m.images(48, 3);
   ASSERT_EQ(im.along.size(), 2u);

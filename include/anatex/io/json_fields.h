@@ -10,7 +10,9 @@
 // subField() joins a parent and a key. Every object also accepts a free-text "comment",
 // which is ignored; any other unknown key is an error (a misspelt field would otherwise
 // be silently ignored).
+#include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <set>
 #include <string>
 
@@ -40,17 +42,9 @@ struct JsonFile {
   double getNumber(const nlohmann::json& j, const std::string& field) const;  // finite
   int getInt(const nlohmann::json& j, const std::string& field) const;
   bool getBool(const nlohmann::json& j, const std::string& field) const;
+  std::uint64_t getUnsigned(const nlohmann::json& j, const std::string& field) const;  // an integer >= 0
   Vec3 getVec3(const nlohmann::json& j, const std::string& field) const;  // [x, y, z]
   RGB8 getRgb(const nlohmann::json& j, const std::string& field) const;   // [r, g, b], ints 0..255
-};
-
-// An exemplar as an input file names it: an image path (relative to the file's folder),
-// or a generated one, "generated:stripes" (fibres along image x) or "generated:blobs"
-// (round cells), drawn in a look's colour and period (synth/exemplars.h).
-struct ExemplarSpec {
-  std::string text;              // as written
-  std::filesystem::path path;    // resolved image path (empty for generated ones)
-  std::string generated;         // "stripes", "blobs" or "ribbons" (empty for files)
 };
 
 // The look of generated exemplars: "colour" [r, g, b] (ints 0..255) and "period" (px, a
@@ -60,12 +54,32 @@ struct ExemplarLook {
   double period = 8;
 };
 
-// A string field naming an exemplar (above); errors on a non-string, an empty path or an
-// unknown generated name. The file's existence is not checked here.
+// An exemplar as an input file names it: an image path (relative to the file's folder),
+// or a generated one, "generated:stripes" (fibres along image x), "generated:blobs"
+// (round cells) or "generated:ribbons", drawn in its look's colour and period
+// (synth/exemplars.h) with a seed derived from the run's seed unless it has its own.
+struct ExemplarSpec {
+  std::string text;              // as written
+  std::filesystem::path path;    // resolved image path (empty for generated ones)
+  std::string generated;         // "stripes", "blobs" or "ribbons" (empty for files)
+  ExemplarLook look;             // generated ones: colour and period
+  std::optional<std::uint64_t> seed;  // generated ones: "seed", their own (default: derived)
+};
+
+// A string field naming an exemplar (above), drawn in `look`; errors on a non-string, an
+// empty path or an unknown generated name. The file's existence is not checked here.
 ExemplarSpec parseExemplarSpec(const JsonFile& c, const nlohmann::json& j, const std::string& field,
-                               const std::filesystem::path& dir);
+                               const std::filesystem::path& dir, const ExemplarLook& look = {});
+// An exemplar field that may carry its own look and seed: a string (parseExemplarSpec,
+// drawn in `look`), or an object {"exemplar": STRING, "colour", "period", "seed"} whose
+// colour and period default to `look`.
+ExemplarSpec parseExemplarField(const JsonFile& c, const nlohmann::json& j, const std::string& field,
+                                const std::filesystem::path& dir, const ExemplarLook& look);
 // Reads the optional "colour" and "period" keys of object j (field: j's own path) into look.
 void parseExemplarLook(const JsonFile& c, const nlohmann::json& j, const std::string& field, ExemplarLook& look);
+// Reads the optional "seed" key of object j (a non-negative integer) into e.seed; an
+// image file takes no seed ("FILE: FIELD.seed: only generated exemplars take a seed").
+void parseExemplarSeed(const JsonFile& c, const nlohmann::json& j, const std::string& field, ExemplarSpec& e);
 // "FILE: FIELD: no such file PATH" unless e is generated or its file exists.
 void checkExemplarFile(const JsonFile& c, const ExemplarSpec& e, const std::string& field);
 

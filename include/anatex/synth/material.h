@@ -85,8 +85,9 @@
 // One entry per region of the coordinates, region 1 first. "exemplar" is required,
 // "exemplar_across" defaults to "exemplar"; both are image paths relative to the JSON
 // file's folder, or generated:stripes / generated:blobs drawn in the entry's "colour"
-// and "period" (io/json_fields.h; defaults [200, 110, 100] and 8 px). "name" is free
-// text (default "region N"). Errors name the file and field, e.g.
+// and "period" (io/json_fields.h; defaults [200, 110, 100] and 8 px) with the seed of
+// the run (makeRegionImages) or the entry's own "seed". "name" is free text (default
+// "region N"). Errors name the file and field, e.g.
 //   "mat.json: regions[1].exemplar: no such file /data/x.png"
 #include <cstdint>
 #include <filesystem>
@@ -194,33 +195,32 @@ MaskVolume regionsOutsideBands(const MaskVolume& regions, const Volume<float>& t
 // them.
 struct RegionExemplar {
   std::string name;                            // "name" (free text)
-  ExemplarSpec exemplar;                       // "exemplar"
-  ExemplarLook look;                           // its "colour" and "period"
-  std::optional<ExemplarSpec> exemplarAcross;  // "exemplar_across"
-  ExemplarLook acrossLook;                     // the across exemplar's look (default: look)
+  ExemplarSpec exemplar;                       // "exemplar", with its "colour", "period" and "seed"
+  std::optional<ExemplarSpec> exemplarAcross;  // "exemplar_across" (the look and seed: below)
   std::string field, fieldAcross;              // where they were written, for errors
 };
 
 // An entry of a region list: an exemplar string (a path or generated:...; the look is
-// `defaults`) or an object {"name", "exemplar", "exemplar_across", "colour", "period"}
-// ("name" only when allowName; the look defaults to `defaults`). Paths resolve against
-// dir; the files are not opened (checkRegionExemplarFiles does).
+// `defaults`) or an object {"name", "exemplar", "exemplar_across", "colour", "period",
+// "seed"} ("name" only when allowName; the look defaults to `defaults` and is also the
+// look of the entry's exemplar_across; "seed" is the generated exemplar's own seed, and
+// seed + 1 that of the entry's exemplar_across). Paths resolve against dir; the files are
+// not opened (checkRegionExemplarFiles does).
 RegionExemplar parseRegionExemplar(const JsonFile& c, const nlohmann::json& j, const std::string& field,
                                    const std::filesystem::path& dir, const ExemplarLook& defaults, bool allowName);
 // "FILE: FIELD: no such file PATH" for the first exemplar file of r that does not exist.
 void checkRegionExemplarFiles(const JsonFile& c, const RegionExemplar& r);
 
-// The image of an exemplar: generated ones (synth/exemplars.h) at size x size px in the
-// look's colour and period with `seed`; files read as RGB. Errors: "FIELD: problem"
+// The image of an exemplar: generated ones (synth/exemplars.h) at size x size px in e's
+// look, with e's own seed or else `seed`; files read as RGB. Errors: "FIELD: problem"
 // (the field as given, e.g. "mat.json: regions[0].exemplar").
-Image2D makeExemplar(const ExemplarSpec& e, const ExemplarLook& look, int size, std::uint64_t seed,
-                     const std::string& field);
+Image2D makeExemplar(const ExemplarSpec& e, int size, std::uint64_t seed, const std::string& field);
 
 struct RegionImages {
   std::vector<Image2D> along, across;  // across empty when no region names exemplar_across
 };
-// The images of a region list: region r's generated along exemplar uses seed + 2(r-1),
-// its across one seed + 2(r-1) + 1. Errors: "FILE: FIELD: problem" with the fields the
+// The images of a region list: region r's generated along exemplar uses its own seed or
+// else seed + 2(r-1), its across one its own or else seed + 2(r-1) + 1. Errors: "FILE: FIELD: problem" with the fields the
 // entries were parsed from. Regions without exemplar_across use their along image
 // across when any other region has one.
 RegionImages makeRegionImages(const std::vector<RegionExemplar>& regions, int generatedSize, std::uint64_t seed,
