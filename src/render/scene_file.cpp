@@ -40,23 +40,23 @@ SceneMaterial parseMaterial(const Ctx& c, const json& j, const std::string& fiel
                {"exemplar", "exemplar_across", "exemplar_sheet", "colour", "period", "orient", "colour_transfer",
                 "across_weight", "regions"});
   SceneMaterial m;
-  const bool regionExemplars = j.contains("regions") && j["regions"].is_object() && j["regions"].contains("exemplars");
-  if (j.contains("exemplar") && regionExemplars)
-    c.bad(sub(field, "exemplar"), "not used with regions.exemplars (they give every region's exemplar)");
-  if (j.contains("exemplar"))
-    m.exemplar = parseExemplarSpec(c, j["exemplar"], sub(field, "exemplar"), dir);
-  else if (!regionExemplars)
-    c.bad(sub(field, "exemplar"), "missing (an image path or generated:stripes/blobs)");
-  if (j.contains("exemplar_across"))
-    m.exemplarAcross = parseExemplarSpec(c, j["exemplar_across"], sub(field, "exemplar_across"), dir);
-  if (j.contains("exemplar_sheet")) {
-    if (regionExemplars) c.bad(sub(field, "exemplar_sheet"), "not used with regions.exemplars");
-    m.exemplarSheet = parseExemplarSpec(c, j["exemplar_sheet"], sub(field, "exemplar_sheet"), dir);
-  }
   ExemplarLook look{m.colour, m.period};
   parseExemplarLook(c, j, field, look);
   m.colour = look.colour;
   m.period = look.period;
+  const bool regionExemplars = j.contains("regions") && j["regions"].is_object() && j["regions"].contains("exemplars");
+  if (j.contains("exemplar") && regionExemplars)
+    c.bad(sub(field, "exemplar"), "not used with regions.exemplars (they give every region's exemplar)");
+  if (j.contains("exemplar"))
+    m.exemplar = parseExemplarField(c, j["exemplar"], sub(field, "exemplar"), dir, look);
+  else if (!regionExemplars)
+    c.bad(sub(field, "exemplar"), "missing (an image path or generated:stripes/blobs)");
+  if (j.contains("exemplar_across"))
+    m.exemplarAcross = parseExemplarField(c, j["exemplar_across"], sub(field, "exemplar_across"), dir, look);
+  if (j.contains("exemplar_sheet")) {
+    if (regionExemplars) c.bad(sub(field, "exemplar_sheet"), "not used with regions.exemplars");
+    m.exemplarSheet = parseExemplarField(c, j["exemplar_sheet"], sub(field, "exemplar_sheet"), dir, look);
+  }
   if (j.contains("orient")) {
     m.orient = getString(c, j["orient"], sub(field, "orient"));
     if (m.orient != "full" && m.orient != "du" && m.orient != "none")
@@ -120,7 +120,6 @@ SceneMaterial parseMaterial(const Ctx& c, const json& j, const std::string& fiel
         for (std::size_t k = 0; k < R; ++k) {
           if (across[k].exemplarAcross) c.bad(across[k].fieldAcross, "not allowed in exemplars_across");
           m.regionExemplars[k].exemplarAcross = across[k].exemplar;
-          m.regionExemplars[k].acrossLook = across[k].look;
           m.regionExemplars[k].fieldAcross = across[k].field;
         }
       }
@@ -128,7 +127,6 @@ SceneMaterial parseMaterial(const Ctx& c, const json& j, const std::string& fiel
         for (auto& e : m.regionExemplars)
           if (!e.exemplarAcross) {
             e.exemplarAcross = m.exemplarAcross;
-            e.acrossLook = look;
             e.fieldAcross = sub(field, "exemplar_across");
           }
       m.exemplar = m.regionExemplars[0].exemplar;  // region 1's (reports, cache key)
@@ -233,6 +231,24 @@ SceneRender parseRender(const Ctx& c, const json& j) {
   return r;
 }
 
+SceneExports parseExports(const Ctx& c, const json& j) {
+  if (!j.is_array())
+    c.bad("exports", "expected a list of \"frames\", \"transition\", \"streamlines\", got " + typeName(j));
+  SceneExports e;
+  for (std::size_t k = 0; k < j.size(); ++k) {
+    const std::string f = fmt::format("exports[{}]", k);
+    const std::string name = getString(c, j[k], f);
+    bool* flag = name == "frames"       ? &e.frames
+                 : name == "transition"  ? &e.transition
+                 : name == "streamlines" ? &e.streamlines
+                                         : nullptr;
+    if (!flag) c.bad(f, "expected \"frames\", \"transition\" or \"streamlines\", got \"" + name + "\"");
+    if (*flag) c.bad(f, "\"" + name + "\" given twice");
+    *flag = true;
+  }
+  return e;
+}
+
 bool safeName(const std::string& n) {
   if (n.empty() || n == "." || n == "..") return false;
   return std::all_of(n.begin(), n.end(), [](char ch) {
@@ -289,7 +305,7 @@ Scene parseScene(const json& j, const fs::path& file) {
   s.dir = file.parent_path().empty() ? fs::path(".") : file.parent_path();
   s.source = j;
   if (!j.is_object()) c.bad("(top level)", "expected an object, got " + typeName(j));
-  expectObject(c, j, "", {"ct", "structures", "render", "margin_mm", "spacing_mm", "synth", "seed"});
+  expectObject(c, j, "", {"ct", "structures", "render", "margin_mm", "spacing_mm", "synth", "seed", "exports"});
   if (j.contains("ct")) {
     s.ctText = getString(c, j["ct"], "ct");
     if (s.ctText.empty()) c.bad("ct", "empty path");
@@ -303,11 +319,8 @@ Scene parseScene(const json& j, const fs::path& file) {
     s.spacingMm = getNumber(c, j["spacing_mm"], "spacing_mm");
     if (!(s.spacingMm >= 0.25 && s.spacingMm <= 8)) c.bad("spacing_mm", "must be in [0.25, 8]");
   }
-  if (j.contains("seed")) {
-    if (!j["seed"].is_number_unsigned() && !(j["seed"].is_number_integer() && j["seed"].get<long long>() >= 0))
-      c.bad("seed", "expected a non-negative integer, got " + typeName(j["seed"]));
-    s.seed = j["seed"].get<std::uint64_t>();
-  }
+  if (j.contains("seed")) s.seed = c.getUnsigned(j["seed"], "seed");
+  if (j.contains("exports")) s.exports = parseExports(c, j["exports"]);
   if (j.contains("synth")) {
     const json& sy = j["synth"];
     expectObject(c, sy, "synth", {"exemplar_size", "levels"});
@@ -363,6 +376,11 @@ Scene parseScene(const json& j, const fs::path& file) {
 
 Scene readScene(const fs::path& file) { return parseScene(readJson(file), file); }
 
+bool Scene::inMemory() const {
+  if (ctVolume) return true;
+  return std::any_of(structures.begin(), structures.end(), [](const SceneStructure& S) { return S.model.has_value(); });
+}
+
 const SceneStructure* Scene::find(const std::string& name) const {
   for (const auto& s : structures)
     if (s.name == name) return &s;
@@ -383,7 +401,9 @@ void Scene::validate() const {
     }
   };
   std::optional<Box3> ctBox;
-  if (!ct.empty()) {
+  if (ctVolume) {
+    ctBox = gridBox(ctVolume->grid);
+  } else if (!ct.empty()) {
     needFile(ct, "ct");
     const ImageInfo info = wrap("ct", [&] { return readImageInfo(ct); });
     if (info.components != 1) c.bad("ct", ct.string() + " has " + std::to_string(info.components) + " components, expected 1");
@@ -417,8 +437,8 @@ void Scene::validate() const {
       for (int k = 0; k < 3; ++k) g.size[k] = static_cast<int>(hi[k] - lo[k]) + 1;
       box = gridBox(g);
     } else {
-      needFile(S.mrep, f + ".mrep");
-      const MRep m = wrap(f + ".mrep", [&] { return readMRep(S.mrep); });
+      if (!S.model) needFile(S.mrep, f + ".mrep");
+      const MRep m = S.model ? *S.model : wrap(f + ".mrep", [&] { return readMRep(S.mrep); });
       box = wrap(f + ".mrep", [&] { return boundingBox(m, 0.0); });
     }
     if (ctBox && !overlap(box, *ctBox))

@@ -27,7 +27,9 @@
 
 #include "anatex/coords/regions.h"
 #include "anatex/core/types.h"
+#include "anatex/core/volume.h"
 #include "anatex/io/json_fields.h"
+#include "anatex/medial/mrep.h"
 #include "anatex/render/scene.h"
 #include "anatex/synth/material.h"
 
@@ -37,11 +39,15 @@ namespace anatex {
 // the syntax material files share (io/json_fields.h).
 using SceneExemplar = ExemplarSpec;
 
+// The exemplar fields take a string, or an object {"exemplar": STRING, "colour": [r, g,
+// b], "period": P, "seed": N} with the generated exemplar's own look (default: the
+// material's colour and period) and seed (default: derived from the scene's seed;
+// pipeline/material.h).
 struct SceneMaterial {
   SceneExemplar exemplar;                       // "exemplar" (required unless regions.exemplars)
   std::optional<SceneExemplar> exemplarAcross;  // "exemplar_across"
   std::optional<SceneExemplar> exemplarSheet;   // "exemplar_sheet": the (du, e_v) planes (synth/guided.h)
-  RGB8 colour{200, 110, 100};                   // "colour": tint of generated exemplars
+  RGB8 colour{200, 110, 100};                   // "colour": tint of generated exemplars (the default look)
   double period = 8;                            // "period": px, of generated exemplars
   std::string orient = "full";                  // "orient": "full", "du" or "none"
   bool colourTransfer = true;                   // "colour_transfer"
@@ -64,6 +70,10 @@ struct SceneStructure {
                                     //   resampleLabel); 0 keeps the label map's voxels
   std::string mrepText, labelText;  // as written
   SceneMaterial material;
+  // A built-in scene's m-rep in memory (pipeline/neck_scene.h): used instead of reading
+  // `mrep`, which then names the m-rep's export (NAME/model.mrep.json, relative to the
+  // output folder).
+  std::optional<MRep> model;
   bool isLabel() const { return !label.empty(); }
 };
 
@@ -89,6 +99,14 @@ struct SceneRender {
   CtWindow window;                                   // "ct_window": {"width", "level"}
 };
 
+// "exports": the optional per-structure exports, a list of names (default none); the
+// others are always written (pipeline/run_scene.h).
+struct SceneExports {
+  bool frames = false;       // "frames": NAME/du.nii.gz, dv.nii.gz, dtau.nii.gz
+  bool transition = false;   // "transition": NAME/transition.nii.gz (s_t, coords/regions.h)
+  bool streamlines = false;  // "streamlines": NAME/streamlines.vtk (only then traced)
+};
+
 struct Scene {
   std::filesystem::path file;  // the scene file, as given
   std::filesystem::path dir;   // its folder (paths resolve against it)
@@ -101,10 +119,18 @@ struct Scene {
   int exemplarSize = 64;                   // "synth": {"exemplar_size"}
   int levels = 3;                          // "synth": {"levels"}
   std::optional<std::uint64_t> seed;       // "seed" (overrides --seed)
+  SceneExports exports;                    // "exports"
   nlohmann::json source;                   // the JSON as read
+  // A built-in scene's CT in memory: used instead of reading `ct`, which then names the
+  // CT's export (ct.nii.gz, relative to the output folder).
+  std::optional<Volume<std::int16_t>> ctVolume;
 
-  // Files exist and read, label values are present, clip structures exist, structure
-  // boxes overlap the CT. Throws anatex::Error "FILE: FIELD: problem".
+  // True when the CT or an m-rep is in memory (a built-in scene).
+  bool inMemory() const;
+
+  // Files exist and read (in-memory m-reps and CT are not read), label values are
+  // present, clip structures exist, structure boxes overlap the CT. Throws
+  // anatex::Error "FILE: FIELD: problem".
   void validate() const;
   // The structure called `name`, or nullptr.
   const SceneStructure* find(const std::string& name) const;
