@@ -29,7 +29,7 @@ include(${ITK_USE_FILE})
 
 # ---------------------------------------------------------------- library
 # One folder per pipeline stage; every .cpp of a stage folder is part of the library.
-set(ANATEX_STAGES core io medial coords phantom synth render)
+set(ANATEX_STAGES core io medial coords phantom synth render pipeline)
 set(ANATEX_SOURCES)
 foreach(stage ${ANATEX_STAGES})
   file(GLOB stage_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${stage}/*.cpp)
