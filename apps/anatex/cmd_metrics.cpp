@@ -14,6 +14,7 @@
 #include "anatex/io/output_dir.h"
 #include "anatex/io/png_io.h"
 #include "anatex/io/report.h"
+#include "anatex/pipeline/figures.h"
 #include "anatex/synth/guided_metrics.h"
 #include "anatex/synth/material.h"
 #include "anatex/synth/metrics.h"
@@ -250,7 +251,7 @@ void run(MetricsCli& a) {
     const synth::FrameOrientation of = report.stage("orientation", [&] {
       return synth::frameOrientation(tex.rgb, cd.field.mask, cd.frames.du, cd.frames.dv);
     });
-    F["orientation"] = orientationJson(of);
+    F["orientation"] = pipeline::orientationJson(of);
   }
   if (!expected.empty()) {
     std::vector<double> fid = report.stage("regions", [&] { return synth::regionFidelity(tex.rgb, cd.regions, expected); });

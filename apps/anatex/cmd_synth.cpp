@@ -19,6 +19,8 @@
 #include "anatex/io/output_dir.h"
 #include "anatex/io/png_io.h"
 #include "anatex/io/report.h"
+#include "anatex/pipeline/figures.h"
+#include "anatex/pipeline/material.h"
 #include "anatex/synth/synth.h"
 #include "anatex/synth/guided.h"
 #include "anatex/synth/guided_metrics.h"
@@ -130,70 +132,29 @@ Image2D montage(const Image2D& ex, const synth::SynthResult& r) {
   return m;
 }
 
-// --material FILE.json with --coords: one exemplar per region, put side by side in a
-// region atlas whose tiles eq. 2 switches by the coordinates' transition field
-// (synth/material.h).
-struct MaterialAtlas {
-  synth::MaterialFile file;
-  synth::RegionAtlas atlas;
-  Volume<float> transition;  // the field the engine gets (RegionAtlas::transitionField)
-};
-
-// The number of regions of an `anatex coords` folder: its report's thresholds + 1, else
-// the largest label of regions.nii.gz.
-int coordsRegionCount(const std::string& dir, const MaskVolume& regions) {
-  const std::filesystem::path rp = std::filesystem::path(dir) / "report.json";
-  std::error_code ec;
-  if (std::filesystem::exists(rp, ec)) {
-    try {
-      const nlohmann::json j = readJson(rp);
-      for (const auto* t : {&j["figures"]["regions"]["thresholds"], &j["parameters"]["thresholds"]})
-        if (t->is_array()) return static_cast<int>(t->size()) + 1;
-    } catch (const std::exception&) {
-      // fall back to the labels
-    }
-  }
-  int R = 0;
-  for (std::size_t n = 0; n < regions.size(); ++n) R = std::max<int>(R, regions[n]);
-  return R;
-}
-
-MaterialAtlas materialAtlas(const SynthCli& a, const CoordsDir& cd, synth::GuidedOptions& go) {
+// --material FILE.json with --coords: one exemplar per region of the coordinates, in a
+// region atlas whose tiles eq. 2 switches by the transition field (pipeline/material.h).
+pipeline::StructureMaterial materialOfFile(const SynthCli& a, const CoordsDir& cd, synth::MaterialFile& file,
+                                           synth::GuidedOptions& go) {
   if (!a.exemplar.empty() || !a.exemplarAcross.empty() || !a.exemplarSheet.empty())
     fail("--material gives the exemplars of the regions: drop --exemplar, --exemplar-across and --exemplar-sheet");
-  MaterialAtlas m;
   try {
-    m.file = synth::loadMaterial(a.material);
+    file = synth::loadMaterial(a.material);
   } catch (const Error& e) {
     fail("--material: {}", e.what());
   }
-  const int R = coordsRegionCount(a.coords, cd.regions);
-  if (R < 1) fail("--coords {}: regions.nii.gz has no region (all 0)", a.coords);
-  m.file.checkRegionCount(R, "--coords " + a.coords);
+  if (cd.regionCount < 1) fail("--coords {}: regions.nii.gz has no region (all 0)", a.coords);
+  file.checkRegionCount(cd.regionCount, "--coords " + a.coords);
   // generated exemplars at the size the synthesis prepares exemplars to (as `anatex metrics --material`)
-  const synth::RegionImages im = m.file.images(a.o.exemplarSize > 0 ? a.o.exemplarSize : 128, a.common.seed);
-  synth::RegionAtlasOptions ao;
-  ao.taps = go.synth.taps;
-  ao.levels = go.synth.levels;
-  ao.exemplarSize = go.synth.exemplarSize;
-  ao.colourTransfer = go.colourTransfer;
-  ao.threshold = m.file.transitionThreshold;
-  try {
-    m.atlas = synth::regionAtlas(im.along, im.across, ao);
-  } catch (const Error& e) {
-    fail("--material {}: {}", a.material, e.what());
-  }
-  m.atlas.configure(go);
-  m.transition = m.atlas.transitionField(cd.transition, cd.field.mask, a.common.seed);
-  return m;
+  const synth::RegionImages im = file.images(a.o.exemplarSize > 0 ? a.o.exemplarSize : 128, a.common.seed);
+  return pipeline::regionMaterial(im, file.transitionThreshold, cd.regionCount, cd.transition, cd.field.mask,
+                                  a.common.seed, go, "--material " + a.material);
 }
 
 // Guided synthesis over a structure (`--coords DIR`, written by `anatex coords`).
 void runGuided(SynthCli& a) {
   const bool withMaterial = !a.material.empty();
-  CoordsDir cd = loadCoordsDir(a.coords, "--coords", withMaterial, withMaterial);
-  const CoordinateField& field = cd.field;
-  const Frames& frames = cd.frames;
+  const CoordsDir cd = loadCoordsDir(a.coords, "--coords", withMaterial, withMaterial);
   synth::GuidedOptions go;
   go.synth = a.o;
   go.orient = synth::parseOrient(a.orient);
@@ -205,18 +166,17 @@ void runGuided(SynthCli& a) {
     if (go.init != synth::Init::Model) fail("--model-scale: needs --init model");
     go.modelScale = std::array<float, 3>{a.modelScale[0], a.modelScale[1], a.modelScale[2]};
   }
-  synth::GuidedMaterial mat;
-  std::optional<MaterialAtlas> ma;
+  synth::MaterialFile file;
+  pipeline::StructureMaterial m;
   if (withMaterial) {
-    ma = materialAtlas(a, cd, go);  // also sets the engine options the atlas needs
-    mat = ma->atlas.material;
+    m = materialOfFile(a, cd, file, go);  // also sets the engine options the atlas needs
   } else {
     if (a.exemplar.empty())
       fail("--exemplar: the guided mode needs an exemplar (the along-object planes), or --material");
-    mat.along = loadExemplar(a.exemplar, "--exemplar");
-    if (!a.exemplarAcross.empty()) mat.across = loadExemplar(a.exemplarAcross, "--exemplar-across");
-    if (!a.exemplarSheet.empty()) mat.sheet = loadExemplar(a.exemplarSheet, "--exemplar-sheet");
-    mat.transitionThreshold = a.transitionThreshold;
+    m.material.along = loadExemplar(a.exemplar, "--exemplar");
+    if (!a.exemplarAcross.empty()) m.material.across = loadExemplar(a.exemplarAcross, "--exemplar-across");
+    if (!a.exemplarSheet.empty()) m.material.sheet = loadExemplar(a.exemplarSheet, "--exemplar-sheet");
+    m.material.transitionThreshold = a.transitionThreshold;
   }
   go.validate();
 
@@ -229,71 +189,37 @@ void runGuided(SynthCli& a) {
                          {"exemplar_sheet", a.exemplarSheet},
                          {"orient", a.orient},
                          {"init", a.init},
-                         {"colour_transfer", go.colourTransfer},
+                         {"colour_transfer", !a.noColourTransfer},  // with --material: per tile (the driver's is off)
                          {"levels", a.o.levels},
                          {"taps", a.o.taps},
                          {"exemplar_size", a.o.exemplarSize},
-                         {"solver", a.solver},
-                         {"search", a.search},
-                         {"balance_axes", go.synth.balanceAxes},
-                         {"lattice_jitter", a.latticeJitter},
                          {"across_weight", go.acrossWeight},
-                         {"grid", field.x2u.grid.toString()}};
-  if (ma) {
-    auto& P = report.parameters();
-    P["material"] = a.material;
-    P["colour_transfer"] = !a.noColourTransfer;  // per tile (the driver's own is off)
-    P["transition_threshold"] = mat.transitionThreshold;
-    P["patch_falloff"] = go.synth.patchFalloff;
+                         {"grid", cd.field.x2u.grid.toString()}};
+  if (m.atlas) {
+    report.parameters()["material"] = a.material;
+    report.parameters()["transition_threshold"] = m.material.transitionThreshold;
   }
   synth::GuidedResult r = report.stage("guided synthesis", [&] {
-    return synth::synthesizeGuided(field, frames, ma ? &ma->transition : nullptr, mat, go, makeProgress(a.common));
+    return synth::synthesizeGuided(cd.field, cd.frames, m.transitionField(), m.material, go, makeProgress(a.common));
   });
   auto& F = report.figures();
   F["synthesis"] = r.engine.toJson();
   F["engine_box"] = r.box;
   if (go.init == synth::Init::Model) F["model_scale"] = r.modelScale;  // --model-scale for another instance
-  const synth::FrameOrientation frameFig = report.stage("orientation figure", [&] {
-    return synth::frameOrientation(r.texture, field.mask, frames.du, frames.dv);
+  const synth::FrameOrientation of = report.stage("orientation figure", [&] {
+    return synth::frameOrientation(r.texture, cd.field.mask, cd.frames.du, cd.frames.dv);
   });
-  const synth::OrientationFigures& of = frameFig.fibre;
-  F["orientation"] = orientationJson(frameFig);
-  if (ma) {  // per region: its exemplars and how faithfully the texture draws from them
-    const synth::RegionAtlas& at = ma->atlas;
-    const auto expected = at.expectedColours();
-    const auto fidelity = synth::regionFidelity(r.texture, cd.regions, expected);
-    const auto deep =
-        synth::regionFidelity(r.texture, synth::regionsOutsideBands(cd.regions, cd.transition, at.regions), expected);
-    std::vector<std::size_t> voxels(at.regions, 0);
-    for (std::size_t n = 0; n < cd.regions.size(); ++n)
-      if (cd.regions[n] >= 1 && cd.regions[n] <= at.regions) ++voxels[cd.regions[n] - 1];
-    nlohmann::json regs = nlohmann::json::array();
-    for (int q = 0; q < at.regions; ++q) {
-      const synth::RegionExemplar& e = ma->file.regions[q];
-      regs.push_back({{"region", q + 1},
-                      {"name", e.name},
-                      {"exemplar", e.exemplar.text},
-                      {"exemplar_across", e.exemplarAcross ? e.exemplarAcross->text : e.exemplar.text},
-                      {"voxels", voxels[q]},
-                      {"fidelity", fidelity[q]},
-                      {"fidelity_outside_bands", deep[q]},
-                      {"tile", {{"x", at.tileX[q]}, {"width", at.tileWidth[q]}}}});
-    }
-    F["regions"] = regs;
-    F["region_atlas"] = {{"width", mat.along.width},
-                         {"height", mat.along.height},
-                         {"sentinel_columns_per_border", at.sentinelColumns},
-                         {"transition_threshold", mat.transitionThreshold}};
-  }
+  F["orientation"] = pipeline::orientationJson(of);
+  if (m.atlas) pipeline::addRegionFigures(F, *m.atlas, file.regions, r.texture, cd.regions, cd.transition);
   report.stage("write", [&] {
     writeImage(out.path("texture.nii.gz"), r.texture);
-    writePng(out.path("slices.png"), texturePreview(r.texture, field.mask));
-    if (ma) writePng(out.path("atlas.png"), mat.along);  // the region atlas the engine used
+    writePng(out.path("slices.png"), texturePreview(r.texture, cd.field.mask));
+    if (m.atlas) writePng(out.path("atlas.png"), m.material.along);  // the region atlas the engine used
   });
   report.write(out.path("report.json"));
   out.commit();
   info(a.common, fmt::format("anatex synth: textured structure ({} orientation, median fibre error {:.1f} deg) -> {}",
-                             a.orient, of.medianDegrees, out.dir().string()));
+                             a.orient, of.fibre.medianDegrees, out.dir().string()));
 }
 
 void run(SynthCli& a) {

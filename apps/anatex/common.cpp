@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -11,6 +12,7 @@
 #include "anatex/core/parallel.h"
 #include "anatex/core/system.h"
 #include "anatex/io/image_io.h"
+#include "anatex/io/report.h"
 
 namespace anatex::cli {
 
@@ -59,6 +61,13 @@ void info(const CommonOptions& o, const std::string& line) {
   if (!o.quiet) std::fprintf(stderr, "%s\n", line.c_str());
 }
 
+pipeline::RunOptions runOptions(const CommonOptions& o) {
+  pipeline::RunOptions r;
+  r.seed = o.seed;
+  r.log = [o](const std::string& line) { info(o, line); };
+  return r;
+}
+
 std::array<bool, 3> parseAxes(const std::string& axes) {
   std::array<bool, 3> named = {false, false, false};
   for (char c : axes) {
@@ -67,6 +76,27 @@ std::array<bool, 3> parseAxes(const std::string& axes) {
   }
   return named;
 }
+
+namespace {
+// The number of regions of an `anatex coords` folder: its report's thresholds + 1, else
+// the largest label of regions.nii.gz.
+int regionCount(const std::filesystem::path& dir, const MaskVolume& regions) {
+  const std::filesystem::path rp = dir / "report.json";
+  std::error_code ec;
+  if (std::filesystem::exists(rp, ec)) {
+    try {
+      const nlohmann::json j = readJson(rp);
+      for (const auto* t : {&j["figures"]["regions"]["thresholds"], &j["parameters"]["thresholds"]})
+        if (t->is_array()) return static_cast<int>(t->size()) + 1;
+    } catch (const std::exception&) {
+      // fall back to the labels
+    }
+  }
+  int R = 0;
+  for (std::size_t n = 0; n < regions.size(); ++n) R = std::max<int>(R, regions[n]);
+  return R;
+}
+}  // namespace
 
 CoordsDir loadCoordsDir(const std::string& dirName, const std::string& flag, bool withRegions, bool withTransition) {
   const std::filesystem::path dir = dirName;
@@ -87,7 +117,10 @@ CoordsDir loadCoordsDir(const std::string& dirName, const std::string& flag, boo
   c.frames.du = readImage<Vec3f>(need("du.nii.gz"));
   c.frames.dv = readImage<Vec3f>(need("dv.nii.gz"));
   c.frames.dtau = readImage<Vec3f>(need("dtau.nii.gz"));
-  if (withRegions) c.regions = readImage<std::uint8_t>(need("regions.nii.gz"));
+  if (withRegions) {
+    c.regions = readImage<std::uint8_t>(need("regions.nii.gz"));
+    c.regionCount = regionCount(dir, c.regions);
+  }
   for (const auto* g : {&c.field.mask.grid, &c.frames.du.grid, &c.frames.dv.grid, &c.frames.dtau.grid})
     if (!sameGrid(*g, c.grid())) fail("{} {}: the coordinate volumes are on different grids", flag, dirName);
   if (withTransition) c.transition = readImage<float>(need("transition.nii.gz"));
@@ -96,19 +129,6 @@ CoordsDir loadCoordsDir(const std::string& dirName, const std::string& flag, boo
   if (withTransition && !sameGrid(c.transition.grid, c.grid()))
     fail("{} {}: transition.nii.gz is not on the grid of x2u.nii.gz", flag, dirName);
   return c;
-}
-
-nlohmann::json orientationJson(const synth::FrameOrientation& f) {
-  auto one = [](const synth::OrientationFigures& o) {
-    return nlohmann::json{{"median_deg", o.medianDegrees}, {"p25_deg", o.p25Degrees}, {"p75_deg", o.p75Degrees},
-                          {"voxels", o.voxels}};
-  };
-  nlohmann::json j = one(f.fibre);
-  j["cross_section"] = one(f.cross);
-  j["continuity"] = {{"along_difference", f.alongDifference},
-                     {"across_difference", f.acrossDifference},
-                     {"ratio", f.acrossDifference > 0 ? f.alongDifference / f.acrossDifference : 0.0}};
-  return j;
 }
 
 }  // namespace anatex::cli

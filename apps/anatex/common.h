@@ -12,7 +12,7 @@
 #include "anatex/coords/coordinate_field.h"
 #include "anatex/coords/frames.h"
 #include "anatex/core/progress.h"
-#include "anatex/synth/guided_metrics.h"
+#include "anatex/pipeline/run_scene.h"
 
 namespace anatex::cli {
 
@@ -31,6 +31,9 @@ void applyCommon(const CommonOptions& o);
 Progress makeProgress(const CommonOptions& o);
 // Prints an informational line to stderr unless --quiet.
 void info(const CommonOptions& o, const std::string& line);
+// The pipeline's options from the common ones (pipeline/run_scene.h): --seed, and its
+// stage lines through info().
+pipeline::RunOptions runOptions(const CommonOptions& o);
 
 // --axes of `anatex synth` and `anatex metrics`: the slice orientations named by the
 // letters x, y, z (any order; an empty string names none). Throws anatex::Error on any
@@ -45,6 +48,7 @@ struct CoordsDir {
   CoordinateField field;
   Frames frames;
   MaskVolume regions;        // empty unless withRegions
+  int regionCount = 0;       // withRegions: the folder's report's thresholds + 1, else the largest region
   Volume<float> transition;  // s_t (coords/regions.h); empty unless withTransition
   const Grid& grid() const { return field.x2u.grid; }
 };
@@ -52,11 +56,6 @@ struct CoordsDir {
 // missing x2u.nii.gz (run `anatex coords` first)"), or volumes on different grids.
 CoordsDir loadCoordsDir(const std::string& dir, const std::string& flag = "--coords", bool withRegions = false,
                         bool withTransition = false);
-
-// The report's "orientation" figures (synth --coords, metrics --coords): the fibre figure
-// at the top level (median_deg, p25_deg, p75_deg, voxels) and "cross_section"
-// (synth/guided_metrics.h, frameOrientation) as an object of the same fields.
-nlohmann::json orientationJson(const synth::FrameOrientation& f);
 
 // Command registration, one per cmd_*.cpp file.
 void registerPhantom(CLI::App& app);
