@@ -291,18 +291,21 @@ TEST_F(Cli, CoordsOnAPhantomModelWritesEveryOutput) {
 }
 
 // `make demo`'s job (README, "The demo"): every output the README lists, textures that
-// are coloured exactly inside their structure, and the figures of the report: the scm
-// fibres follow du, each mandible region is drawn from its own exemplar.
+// are coloured exactly inside their structure, and the figures of the report (the run's,
+// pipeline/run_scene.h): the scm fibres follow du, each mandible region is drawn from its
+// own exemplar.
 TEST_F(Cli, DemoWritesEveryOutputTheReadmeLists) {
   const Result r = anatex({"demo", "--out", "demo", "--quiet"});
   ASSERT_EQ(r.rc, 0) << r.describe();
   const fs::path d = dir_ / "demo";
-  std::set<std::string> expect = {"ct.nii.gz", "cutaway.png", "report.json"};
+  std::set<std::string> expect = {"ct.nii.gz", "cutaway.png", "report.json", "scene.json"};
   for (const char* s : {"mandible", "scm_left", "scm_right", "thyroid"}) {
     expect.insert(s);
     for (const char* f : {"model.mrep.json", "label.nii.gz", "x2u.nii.gz", "du.nii.gz", "dv.nii.gz", "dtau.nii.gz",
-                          "regions.nii.gz", "transition.nii.gz", "texture.nii.gz", "streamlines.vtk", "boundary.obj",
-                          "coords-preview.png", "exemplar.png", "cut-along.png", "cut-through.png"})
+                          "regions.nii.gz", "transition.nii.gz", "texture.nii.gz", "texture.nrrd",
+                          "texture_rgba.nii.gz", "texture_rgba.nrrd", "texture_rgba.mha", "streamlines.vtk",
+                          "boundary.obj", "coords-preview.png", "exemplar.png", "cut-along.png", "cut-through.png",
+                          "cache.json"})
       expect.insert(std::string(s) + "/" + f);
     const auto label = anatex::readImage<std::uint8_t>(d / s / "label.nii.gz");
     const auto tex = anatex::readImage<anatex::RGB8>(d / s / "texture.nii.gz");
@@ -323,15 +326,24 @@ TEST_F(Cli, DemoWritesEveryOutputTheReadmeLists) {
   EXPECT_EQ(cutaway.height, 512);
   const json rep = readReport(d / "report.json");
   expectWellFormedReport(rep, "demo", 1);
+  EXPECT_EQ(rep["parameters"]["spacing_mm"], 1.0);
   const json& fig = rep["figures"];
+  EXPECT_EQ(fig["cutaway"]["clip_planes"], 2);
   // the scm at 1 mm is 5-8 voxels thick: its figure varies with the seed (README, Status)
   for (const char* s : {"scm_left", "scm_right"})
-    EXPECT_LT(fig[s]["fibre_orientation_error_median_deg"].get<double>(), 30.0) << s;
-  const auto fidelity = fig["mandible"]["region_fidelity_outside_bands"].get<std::vector<double>>();
-  ASSERT_EQ(fidelity.size(), 3u);
-  EXPECT_GT(fidelity[0], 0.95);  // marrow
-  EXPECT_GT(fidelity[1], 0.75);  // inner bone, 1-2 voxels thick at 1 mm
-  EXPECT_GT(fidelity[2], 0.9);   // cortex
+    EXPECT_LT(fig[s]["orientation"]["median_deg"].get<double>(), 30.0) << s;
+  const json& regions = fig["mandible"]["regions"];
+  ASSERT_EQ(regions.size(), 3u) << fig["mandible"].dump();
+  EXPECT_GT(regions[0]["fidelity_outside_bands"].get<double>(), 0.95);  // marrow
+  EXPECT_GT(regions[1]["fidelity_outside_bands"].get<double>(), 0.75);  // inner bone, 1-2 voxels thick at 1 mm
+  EXPECT_GT(regions[2]["fidelity_outside_bands"].get<double>(), 0.9);   // cortex
+  EXPECT_EQ(fig["thyroid"]["orient"], "none");
+}
+
+// A bad --spacing is refused before anything is written.
+TEST_F(Cli, DemoBadSpacingFailsCleanly) {
+  const fs::path out = preparedOut();
+  expectCleanFailure(anatex({"demo", "--out", "out", "--spacing", "9"}), {"--spacing", "[0.25, 4]"}, out);
 }
 
 // ------------------------------------------------------------------ coords: bad input

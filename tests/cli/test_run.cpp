@@ -20,10 +20,12 @@
 
 #include "anatex/core/grid.h"
 #include "anatex/io/image_io.h"
+#include "anatex/io/png_io.h"
 #include "anatex/io/report.h"
 #include "anatex/medial/mrep_io.h"
 #include "anatex/phantom/phantoms.h"
 #include "anatex/render/scene_file.h"
+#include "anatex/synth/exemplars.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -200,6 +202,10 @@ TEST_F(RunScene, SyntheticSceneWritesExportsOnTheCoordinatesGrid) {
                         "ell/model.mrep.json"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
   for (const auto& e : fs::directory_iterator(out)) EXPECT_NE(e.path().filename().string()[0], '.') << e.path();
+  // the optional exports are off by default ("exports")
+  for (const char* f : {"du.nii.gz", "dv.nii.gz", "dtau.nii.gz", "transition.nii.gz", "streamlines.vtk"})
+    EXPECT_FALSE(fs::exists(out / "ell" / f)) << f;
+  EXPECT_TRUE(fs::exists(out / "ell" / "cache.json"));
   EXPECT_GE(checkExports(out / "blob"), 0.99);
   EXPECT_GE(checkExports(out / "ell"), 0.99);
   // The label structure's grid is the label map's, cropped: same spacing and direction,
@@ -255,6 +261,35 @@ TEST_F(RunScene, SecondRunReusesUnchangedStructures) {
   EXPECT_EQ(slurp(out / "blob" / "texture.nii.gz"), blobTexture);
 }
 
+// "exports" adds the frames, the transition field and the streamlines; an exemplar given
+// as an object has its own look and seed: exemplar.png is exactly the generated exemplar
+// of that seed, whatever the run's seed.
+TEST_F(RunScene, ExportsAndExemplarsWithTheirOwnSeed) {
+  makeData();
+  json scene = goodScene();
+  scene["exports"] = {"frames", "transition", "streamlines"};
+  scene["structures"][0]["material"]["exemplar"] = {
+      {"exemplar", "generated:blobs"}, {"colour", {30, 160, 90}}, {"period", 6}, {"seed", 5}};
+  writeScene(scene);
+  ASSERT_EQ(anatex({"run", "scene.json", "--out", "out", "--quiet", "--seed", "11"}).rc, 0);
+  const fs::path out = dir_ / "out";
+  for (const char* s : {"blob", "ell"})
+    for (const char* f : {"du.nii.gz", "dv.nii.gz", "dtau.nii.gz", "transition.nii.gz", "streamlines.vtk"})
+      EXPECT_TRUE(fs::exists(out / s / f)) << s << "/" << f;
+  const anatex::Image2D ex = anatex::readImage2D(out / "blob" / "exemplar.png");
+  const anatex::Image2D want = anatex::synth::blobExemplar(32, 6, {30, 160, 90}, 5);
+  EXPECT_EQ(ex.width, want.width);
+  EXPECT_EQ(ex.pixels, want.pixels);
+  EXPECT_EQ(anatex::readJson(out / "scene.json")["structures"][0]["material"]["exemplar"]["seed"], 5);
+  // another exemplar seed, another texture
+  const std::string before = slurp(out / "blob" / "texture.nii.gz");
+  scene["structures"][0]["material"]["exemplar"]["seed"] = 6;
+  writeScene(scene);
+  ASSERT_EQ(anatex({"run", "scene.json", "--out", "out", "--quiet", "--seed", "11"}).rc, 0);
+  EXPECT_NE(slurp(out / "blob" / "texture.nii.gz"), before);
+  EXPECT_NE(anatex::readImage2D(out / "blob" / "exemplar.png").pixels, want.pixels);
+}
+
 // ------------------------------------------------------------------ bad scenes
 
 TEST_F(RunScene, MissingExemplarIsRefusedNamingTheField) {
@@ -294,6 +329,18 @@ TEST_F(RunScene, WrongTypeIsRefusedNamingTheField) {
   s = goodScene();
   s["structures"][1]["material"]["across_weight"] = 2;
   expectRefused(s, {"structures[1].material.across_weight", "[0, 1]"});
+  s = goodScene();
+  s["exports"] = {"frames", "frame"};
+  expectRefused(s, {"scene.json: exports[1]", "\"frame\""});
+  s = goodScene();
+  s["structures"][0]["material"]["exemplar"] = {{"exemplar", "data/ct.png"}, {"seed", 3}};
+  expectRefused(s, {"structures[0].material.exemplar.seed: only generated exemplars take a seed"});
+  s = goodScene();
+  s["structures"][0]["material"]["exemplar"] = {{"exemplar", "generated:blobs"}, {"seed", -3}};
+  expectRefused(s, {"structures[0].material.exemplar.seed: expected a non-negative integer"});
+  s = goodScene();
+  s["structures"][1]["material"]["exemplar_across"] = {{"exemplar", "generated:blobs"}, {"size", 3}};
+  expectRefused(s, {"structures[1].material.exemplar_across.size: unknown field"});
 }
 
 TEST_F(RunScene, AbsentLabelValueIsRefusedListingTheValuesPresent) {
