@@ -87,4 +87,11 @@ inline std::filesystem::path sharedData(const std::string& rel) {
   return std::filesystem::exists(p) ? p : std::filesystem::path();
 }
 
+// s quoted for the shell (single quotes), for the tests that run build/bin/anatex.
+inline std::string shellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
 }  // namespace testutil

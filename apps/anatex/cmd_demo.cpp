@@ -8,10 +8,7 @@
 // `anatex run DIR/scene.json` repeats it. Every structure is recomputed (no cache).
 #include <memory>
 
-#include "anatex/io/output_dir.h"
-#include "anatex/io/report.h"
 #include "anatex/pipeline/neck_scene.h"
-#include "anatex/pipeline/run_scene.h"
 #include "common.h"
 
 namespace anatex::cli {
@@ -26,16 +23,11 @@ struct DemoArgs {
 void runDemo(const DemoArgs& a) {
   applyCommon(a.common);
   Report report("demo");
+  report.parameters()["spacing_mm"] = a.spacing;
   const Progress progress = makeProgress(a.common);
   const Scene scene =
       report.stage("neck scene", [&] { return pipeline::neckScene(a.spacing, a.common.seed, progress); });
-  OutputDir out(a.common.out);
-  pipeline::RunOptions o = runOptions(a.common);
-  o.cache = false;
-  pipeline::runScene(scene, o, report, out, progress);
-  report.parameters()["spacing_mm"] = a.spacing;
-  report.write(out.path("report.json"));
-  out.commit();
+  runSceneInto(scene, false, report, a.common, progress);  // the demo recomputes everything
   info(a.common, fmt::format("demo written to {}: cutaway.png, */cut-along.png, */cut-through.png, */texture.nii.gz",
                              a.common.out));
 }

@@ -7,9 +7,6 @@
 // refused with one line naming the field and file, and DIR is left as it was.
 #include <memory>
 
-#include "anatex/io/output_dir.h"
-#include "anatex/io/report.h"
-#include "anatex/pipeline/run_scene.h"
 #include "common.h"
 
 namespace anatex::cli {
@@ -25,13 +22,8 @@ struct RunArgs {
 void run(const RunArgs& a) {
   applyCommon(a.common);
   const Scene scene = readScene(a.scene);
-  OutputDir out(a.common.out);  // creates DIR if needed and checks it is writable
   Report report("run");
-  pipeline::RunOptions o = runOptions(a.common);
-  o.cache = !a.noCache;
-  pipeline::runScene(scene, o, report, out, makeProgress(a.common));
-  report.write(out.path("report.json"));
-  out.commit();
+  runSceneInto(scene, !a.noCache, report, a.common, makeProgress(a.common));
   info(a.common, fmt::format("scene written to {}: report.json, cutaway.png, */cut-*.png, */texture*.{{nii.gz,nrrd,mha}}",
                              a.common.out));
 }

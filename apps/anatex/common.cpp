@@ -12,7 +12,9 @@
 #include "anatex/core/parallel.h"
 #include "anatex/core/system.h"
 #include "anatex/io/image_io.h"
+#include "anatex/io/output_dir.h"
 #include "anatex/io/report.h"
+#include "anatex/pipeline/run_scene.h"
 
 namespace anatex::cli {
 
@@ -61,11 +63,15 @@ void info(const CommonOptions& o, const std::string& line) {
   if (!o.quiet) std::fprintf(stderr, "%s\n", line.c_str());
 }
 
-pipeline::RunOptions runOptions(const CommonOptions& o) {
+void runSceneInto(const Scene& scene, bool cache, Report& report, const CommonOptions& o, const Progress& progress) {
+  OutputDir out(o.out);  // creates DIR if needed and checks it is writable
   pipeline::RunOptions r;
   r.seed = o.seed;
+  r.cache = cache;
   r.log = [o](const std::string& line) { info(o, line); };
-  return r;
+  pipeline::runScene(scene, r, report, out, progress);
+  report.write(out.path("report.json"));
+  out.commit();
 }
 
 std::array<bool, 3> parseAxes(const std::string& axes) {

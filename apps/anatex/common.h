@@ -12,7 +12,8 @@
 #include "anatex/coords/coordinate_field.h"
 #include "anatex/coords/frames.h"
 #include "anatex/core/progress.h"
-#include "anatex/pipeline/run_scene.h"
+#include "anatex/io/report.h"
+#include "anatex/render/scene_file.h"
 
 namespace anatex::cli {
 
@@ -31,9 +32,10 @@ void applyCommon(const CommonOptions& o);
 Progress makeProgress(const CommonOptions& o);
 // Prints an informational line to stderr unless --quiet.
 void info(const CommonOptions& o, const std::string& line);
-// The pipeline's options from the common ones (pipeline/run_scene.h): --seed, and its
-// stage lines through info().
-pipeline::RunOptions runOptions(const CommonOptions& o);
+// What `anatex run` and `anatex demo` share: runs the scene (pipeline/run_scene.h, with
+// --seed, the cache when `cache`, and its stage lines through info()) into --out, then
+// writes report.json and commits. On an error --out is left as it was.
+void runSceneInto(const Scene& scene, bool cache, Report& report, const CommonOptions& o, const Progress& progress);
 
 // --axes of `anatex synth` and `anatex metrics`: the slice orientations named by the
 // letters x, y, z (any order; an empty string names none). Throws anatex::Error on any

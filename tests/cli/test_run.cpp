@@ -33,11 +33,6 @@ using nlohmann::json;
 
 namespace {
 
-std::string shq(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
 std::string slurp(const fs::path& p) {
   std::ifstream f(p, std::ios::binary);
   return std::string(std::istreambuf_iterator<char>(f), {});
@@ -66,10 +61,10 @@ class RunScene : public ::testing::Test {
     fs::remove_all(dir_, ec);
   }
   RunResult anatex(const std::vector<std::string>& args) {
-    std::string cmd = "cd " + shq(dir_.string()) + " && " + shq(ANATEX_CLI);
-    for (const auto& a : args) cmd += " " + shq(a);
+    std::string cmd = "cd " + testutil::shellQuote(dir_.string()) + " && " + testutil::shellQuote(ANATEX_CLI);
+    for (const auto& a : args) cmd += " " + testutil::shellQuote(a);
     const fs::path e = dir_ / "stderr.txt";
-    cmd += " >/dev/null 2>" + shq(e.string()) + " </dev/null";
+    cmd += " >/dev/null 2>" + testutil::shellQuote(e.string()) + " </dev/null";
     const int status = std::system(cmd.c_str());
     RunResult r;
     r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : 128;

@@ -199,16 +199,10 @@ TEST(WrittenScene, MakesEveryPathAbsolute) {
 
 // ------------------------------------------------------------------ the CLI
 
-std::string shq(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
 int anatexCli(const fs::path& dir, const std::vector<std::string>& args) {
-  std::string cmd = "cd " + shq(dir.string()) + " && " + shq(ANATEX_CLI);
-  for (const auto& a : args) cmd += " " + shq(a);
-  cmd += " >/dev/null 2>" + shq((dir / "stderr.txt").string()) + " </dev/null";
+  std::string cmd = "cd " + testutil::shellQuote(dir.string()) + " && " + testutil::shellQuote(ANATEX_CLI);
+  for (const auto& a : args) cmd += " " + testutil::shellQuote(a);
+  cmd += " >/dev/null 2>" + testutil::shellQuote((dir / "stderr.txt").string()) + " </dev/null";
   const int status = std::system(cmd.c_str());
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
 }

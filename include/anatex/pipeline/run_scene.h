@@ -38,7 +38,7 @@
 //
 // Report: parameters "scene" (the scene file, absolute; the name of a built-in scene)
 // and "scene_json" (Scene::source); the seed; stages "read ct", "NAME: coordinates",
-// "NAME: region atlas", "NAME: texture", "NAME: write" (or "NAME: cached"), "cuts",
+// "NAME: material", "NAME: texture", "NAME: write" (or "NAME: cached"), "cuts",
 // "cutaway", "write ct"; figures per structure and "cutaway".
 //
 // Errors: anatex::Error, one line naming the scene file and field (Scene::validate runs
