@@ -193,6 +193,7 @@ void runGuided(SynthCli& a) {
                          {"levels", a.o.levels},
                          {"taps", a.o.taps},
                          {"exemplar_size", a.o.exemplarSize},
+                         {"solver", a.solver},
                          {"across_weight", go.acrossWeight},
                          {"grid", cd.field.x2u.grid.toString()}};
   if (m.atlas) {
