@@ -4,7 +4,7 @@
 # Usage: scripts/ab-bench.sh OLD_BUILD NEW_BUILD OUT_DIR [ROUNDS=3]
 #   OLD_BUILD, NEW_BUILD: folders with bin/anatex and bench/bench_* (a build tree or a copy)
 # Runs per round, A then B:
-#   bench_synth 64 128 with the average schedule on gravel and on ihc (../shared exemplars,
+#   bench_synth at $SIZES (default 64 128) with the average schedule on gravel and on ihc (../shared exemplars,
 #     else the bench's synthetic one), one repeat each;
 #   bench_guided on the scm phantom at 1 mm, orient full, one seed;
 #   bench_demo, one run, with that build's anatex.
@@ -20,7 +20,7 @@ for r in $(seq 1 "$ROUNDS"); do
     dir=$A; [[ $side == B ]] && dir=$B
     for ex in gravel ihc; do
       if [[ -f "$shared/$ex.png" ]]; then export ANATEX_BENCH_EXEMPLAR="$shared/$ex.png"; else unset ANATEX_BENCH_EXEMPLAR; fi
-      ANATEX_BENCH_SCHEDULE=average "$dir/bench/bench_synth" "$OUT/synth_${ex}_${side}_$r.json" 64 128 >/dev/null
+      ANATEX_BENCH_SCHEDULE=average "$dir/bench/bench_synth" "$OUT/synth_${ex}_${side}_$r.json" ${SIZES:-64 128} >/dev/null
     done
     unset ANATEX_BENCH_EXEMPLAR
     "$dir/bench/bench_guided" "$OUT/guided_${side}_$r.json" 1 "" scm 1 full >/dev/null
