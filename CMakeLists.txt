@@ -13,6 +13,17 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
 
 option(ANATEX_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(ANATEX_BUILD_BENCH "Build the benchmarks" ON)
+# Hardening builds (docs/hardening.md):
+#  * ANATEX_SANITIZE=address,undefined: every target built with these sanitizers, a report
+#    aborts the program (make test-asan, build-asan/);
+#  * ANATEX_FUZZ=ON (clang only): the libFuzzer targets of fuzz/ and only the parts of the
+#    library they call, with ASan and UBSan (make fuzz, build-fuzz/); nothing else is built.
+set(ANATEX_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined")
+option(ANATEX_FUZZ "Build only the libFuzzer targets (fuzz/); needs clang" OFF)
+if(ANATEX_SANITIZE)
+  add_compile_options(-fsanitize=${ANATEX_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer -g1)
+  add_link_options(-fsanitize=${ANATEX_SANITIZE})
+endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
@@ -26,6 +37,11 @@ find_package(ZLIB REQUIRED)
 find_package(ITK 5.2 REQUIRED COMPONENTS ITKCommon ITKIOImageBase ITKIONIFTI ITKIONRRD
              ITKIOMeta ITKIOGDCM ITKIOPNG ITKDistanceMap ITKImageIntensity)
 include(${ITK_USE_FILE})
+
+if(ANATEX_FUZZ)
+  add_subdirectory(fuzz)
+  return()
+endif()
 
 # ---------------------------------------------------------------- library
 # One folder per pipeline stage; every .cpp of a stage folder is part of the library.
@@ -58,8 +74,9 @@ if(ANATEX_BUILD_TESTS)
     file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/${stage}/*.cpp)
     if(test_sources)
       add_executable(test_${stage} ${test_sources})
-      target_link_libraries(test_${stage} PRIVATE anatex GTest::gtest_main)
-      target_include_directories(test_${stage} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+      # fuzz/: the fuzz harness, which tests/fuzz_regressions.h replays findings through
+      target_link_libraries(test_${stage} PRIVATE anatex GTest::gtest_main ZLIB::ZLIB)
+      target_include_directories(test_${stage} PRIVATE ${CMAKE_SOURCE_DIR}/tests ${CMAKE_SOURCE_DIR}/fuzz)
       target_compile_definitions(test_${stage} PRIVATE
         ANATEX_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
         ANATEX_CLI="${CMAKE_BINARY_DIR}/bin/anatex")

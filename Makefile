@@ -1,11 +1,21 @@
 # The two commands a user needs (see README.md):
 #   make demo   install what is missing, build, run the demo into out/demo
 #   make test   the same install and build, then the whole test suite
+# Hardening (docs/hardening.md):
+#   make fuzz       the libFuzzer targets (clang) into build-fuzz, each run FUZZ_SECONDS
+#   make test-asan  everything built with ASan and UBSan into build-asan, then the suite
+#                   (ASAN_CTEST: extra ctest arguments, e.g. a -R or -E subset)
 BUILD ?= build
 JOBS  ?= $(shell nproc)
 DEMO_OUT ?= out/demo
 
-.PHONY: all deps configure build demo test bench clean
+FUZZ_BUILD ?= build-fuzz
+FUZZ_SECONDS ?= 60
+FUZZ_TARGETS ?=
+ASAN_BUILD ?= build-asan
+ASAN_CTEST ?=
+
+.PHONY: all deps configure build demo test bench clean fuzz-build fuzz test-asan
 
 all: build
 
@@ -25,6 +35,24 @@ demo: build
 
 test: build
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS)
+
+$(FUZZ_BUILD)/CMakeCache.txt:
+	cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=Release -DANATEX_FUZZ=ON \
+	      -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++
+
+fuzz-build: deps $(FUZZ_BUILD)/CMakeCache.txt
+	cmake --build $(FUZZ_BUILD) -j $(JOBS)
+
+fuzz: fuzz-build
+	scripts/run-fuzz.sh $(FUZZ_BUILD) $(FUZZ_SECONDS) $(FUZZ_TARGETS)
+
+$(ASAN_BUILD)/CMakeCache.txt:
+	cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=Release -DANATEX_SANITIZE=address,undefined \
+	      -DANATEX_BUILD_BENCH=OFF
+
+test-asan: deps $(ASAN_BUILD)/CMakeCache.txt
+	cmake --build $(ASAN_BUILD) -j $(JOBS)
+	cd $(ASAN_BUILD) && ctest --output-on-failure -j $(JOBS) $(ASAN_CTEST)
 
 bench: build
 	scripts/run-benchmarks.sh $(BUILD)

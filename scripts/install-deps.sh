@@ -12,6 +12,9 @@ PKGS=(
   libcli11-dev nlohmann-json3-dev libfmt-dev libspdlog-dev
   libstb-dev libpng-dev zlib1g-dev
   libgtest-dev googletest
+  # make fuzz (libFuzzer targets, fuzz/): clang 14, its sanitizer, fuzzer and OpenMP runtimes
+  # (libclang-rt-14-dev is only a recommendation of clang, and apt runs without those)
+  clang libclang-rt-14-dev libfuzzer-14-dev libomp-14-dev
 )
 # Groups selected by environment variables:
 #   ANATEX_WITH_VIEWER=0  skip Chromium and Node/npm (the web viewer `anatex view` and

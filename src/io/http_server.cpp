@@ -149,27 +149,19 @@ bool handle(int fd, const fs::path& canonicalRoot) {
     if (r <= 0) return false;
     req.append(buf, static_cast<std::size_t>(r));
   }
-  std::size_t eol = req.find("\r\n");
-  std::string line = req.substr(0, eol);
-  std::size_t s1 = line.find(' '), s2 = line.rfind(' ');
-  if (s1 == std::string::npos || s2 == s1) return sendStatus(fd, 400, false);
-  std::string method = line.substr(0, s1), target = line.substr(s1 + 1, s2 - s1 - 1);
-  bool head = method == "HEAD";
-  if (method != "GET" && !head) return sendStatus(fd, 405, head);
-  int status = 0;
-  fs::path file = resolve(canonicalRoot, target, status);
-  if (status != 200) return sendStatus(fd, status, head);
-  int in = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+  const HttpAnswer answer = answerRequest(req, canonicalRoot);
+  if (answer.status != 200) return sendStatus(fd, answer.status, answer.head);
+  int in = ::open(answer.file.c_str(), O_RDONLY | O_CLOEXEC);
   struct stat st {};
   if (in < 0 || ::fstat(in, &st) != 0) {
     if (in >= 0) ::close(in);
-    return sendStatus(fd, 404, head);
+    return sendStatus(fd, 404, answer.head);
   }
   std::string h = fmt::format(
       "HTTP/1.1 200 OK\r\nContent-Type: {}\r\nContent-Length: {}\r\nCache-Control: no-store\r\n"
       "Connection: close\r\n\r\n",
-      contentTypeFor(file), static_cast<long long>(st.st_size));
-  if (sendAll(fd, h.data(), h.size()) && !head) {
+      contentTypeFor(answer.file), static_cast<long long>(st.st_size));
+  if (sendAll(fd, h.data(), h.size()) && !answer.head) {
     std::vector<char> chunk(1 << 16);
     for (;;) {
       ssize_t r = ::read(in, chunk.data(), chunk.size());
@@ -182,6 +174,21 @@ bool handle(int fd, const fs::path& canonicalRoot) {
 }
 
 }  // namespace
+
+HttpAnswer answerRequest(const std::string& request, const fs::path& canonicalRoot) {
+  HttpAnswer a;
+  const std::string line = request.substr(0, request.find("\r\n"));
+  const std::size_t s1 = line.find(' '), s2 = line.rfind(' ');
+  if (s1 == std::string::npos || s2 == s1) return a;  // 400
+  const std::string method = line.substr(0, s1), target = line.substr(s1 + 1, s2 - s1 - 1);
+  a.head = method == "HEAD";
+  if (method != "GET" && !a.head) {
+    a.status = 405;
+    return a;
+  }
+  a.file = resolve(canonicalRoot, target, a.status);
+  return a;
+}
 
 std::string contentTypeFor(const fs::path& file) {
   std::string n = lower(file.filename().string());

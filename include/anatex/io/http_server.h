@@ -26,6 +26,20 @@ namespace anatex {
 // unknown ending gives "application/octet-stream".
 std::string contentTypeFor(const std::filesystem::path& file);
 
+// What the server answers to one request, decided from its bytes (the request line and
+// headers; anything after them is ignored) before any file is opened: 200 with the file
+// to send, 400 (no "METHOD TARGET VERSION" line, a target not starting with '/', a bad
+// percent escape), 403 (a "..", hidden, backslash or NUL segment; a link leading outside
+// the root; not a regular file), 404 (missing) or 405 (a method other than GET and HEAD).
+// canonicalRoot must be std::filesystem::canonical of the served folder. The HttpServer
+// calls it for every request; it is pure apart from looking at the file system.
+struct HttpAnswer {
+  int status = 400;
+  bool head = false;           // a HEAD request: headers only
+  std::filesystem::path file;  // status 200: the canonical path, a regular file under the root
+};
+HttpAnswer answerRequest(const std::string& request, const std::filesystem::path& canonicalRoot);
+
 class HttpServer {
  public:
   // Binds and listens on host:port (host a numeric IPv4 address, "127.0.0.1" by

@@ -1,0 +1,8 @@
+// libFuzzer target "nifti": NIfTI volumes, .nii and .nii.gz (io/image_io.h readImageInfo, readImage). See harness.h.
+#include "harness.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  static anatex::fuzz::Harness harness("nifti");
+  harness.feed(data, size);
+  return 0;
+}
