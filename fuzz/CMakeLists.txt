@@ -11,16 +11,13 @@ endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O1 -g1")
 set(FUZZ_SANITIZERS address,undefined)
 
-# Only the sources the parsers need (the stages' other files, and the second ITK unit
-# src/coords/distance_map_itk.cpp, are not compiled here).
-set(FUZZ_LIBRARY_SOURCES)
-foreach(stage core io medial)
+# Only the stages the parsers need: core, io, medial and synth (material files: their
+# region atlas pulls in the synthesis), and of render only the scene files. Not compiled:
+# coords (with the second ITK unit, distance_map_itk.cpp), phantom and the rest of render.
+set(FUZZ_LIBRARY_SOURCES ${CMAKE_SOURCE_DIR}/src/render/scene_file.cpp)
+foreach(stage core io medial synth)
   file(GLOB stage_sources CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${stage}/*.cpp)
   list(APPEND FUZZ_LIBRARY_SOURCES ${stage_sources})
-endforeach()
-foreach(src render/scene_file.cpp synth/material.cpp synth/colour_transfer.cpp synth/exemplars.cpp
-            synth/neighbourhood.cpp)
-  list(APPEND FUZZ_LIBRARY_SOURCES ${CMAKE_SOURCE_DIR}/src/${src})
 endforeach()
 add_library(anatex_fuzz_parsers STATIC ${FUZZ_LIBRARY_SOURCES})
 # Debian's ITK headers refuse clang; itk_clang.h says why and how it gets past that.

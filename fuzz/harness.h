@@ -42,7 +42,7 @@ namespace anatex::fuzz {
 
 class Harness {
  public:
-  // Makes the harness's folder, /tmp/fuzz-<target>-<pid>, with the target's fixtures.
+  // Makes the harness's folder, /tmp/fuzz-<target>-<pid>[-<n>], with the target's fixtures.
   // Throws std::invalid_argument for an unknown target.
   explicit Harness(std::string target) : target_(std::move(target)) {
     static const char* const kTargets[] = {"mrep_json", "srep_json", "m3d", "scene", "material",
@@ -50,7 +50,9 @@ class Harness {
     bool known = false;
     for (const char* t : kTargets) known = known || target_ == t;
     if (!known) throw std::invalid_argument("unknown fuzz target " + target_);
-    dir_ = std::filesystem::temp_directory_path() / ("fuzz-" + target_ + "-" + std::to_string(::getpid()));
+    static int made = 0;  // several harnesses in one process (the tests) get their own folders
+    dir_ = std::filesystem::temp_directory_path() /
+           ("fuzz-" + target_ + "-" + std::to_string(::getpid()) + (made++ ? "-" + std::to_string(made) : ""));
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
     if (target_ == "scene" || target_ == "material") writeFixtures();

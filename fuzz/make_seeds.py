@@ -6,6 +6,7 @@ documentation (docs/formats.md, docs/scenes.md, synth/material.h, the NIfTI-1/-2
 MetaImage and PNG specifications). Run from anywhere: python3 fuzz/make_seeds.py.
 The corpora are committed; this script only regenerates them.
 """
+import gzip
 import json
 import math
 import os
@@ -251,7 +252,7 @@ nrrd_head = ("NRRD0004\n# seed\ntype: short\ndimension: 3\nspace: left-posterior
              "space directions: (1.5,0,0) (0,1.5,0) (0,0,2)\nkinds: domain domain domain\nendian: little\n"
              "encoding: {enc}\nspace origin: (-10,20,5)\n\n")
 put("nrrd", "short-raw.nrrd", nrrd_head.format(enc="raw").encode() + ramp(24, "<h"))
-put("nrrd", "short-gzip.nrrd", nrrd_head.format(enc="gzip").encode() + zlib.compress(ramp(24, "<h")))
+put("nrrd", "short-gzip.nrrd", nrrd_head.format(enc="gzip").encode() + gzip.compress(ramp(24, "<h"), mtime=0))
 put("nrrd", "rgb-raw.nrrd", (
     "NRRD0004\ntype: unsigned char\ndimension: 4\nsizes: 3 2 2 1\n"
     "space directions: none (1,0,0) (0,1,0) (0,0,1)\nkinds: RGB-color domain domain domain\n"

@@ -90,9 +90,10 @@ std::string oneLine(const std::string& text) {
   return out;
 }
 
-// Bytes of voxel data a file holds after its header, or -1 when unknown. ITK's NIfTI
-// and MetaImage readers accept files cut short (they fill the rest or print to stdout),
-// so the readers check the data size themselves.
+// Bytes of voxel data a file holds after its header, or -1 when unknown, -2 for a corrupt
+// compressed stream, -3 for a vox_offset outside the file. ITK's NIfTI and MetaImage
+// readers accept files cut short (they fill the rest or print to stdout), so the readers
+// check the data size themselves.
 long long niftiDataBytes(const fs::path& path, long long& voxOffset) {
   std::string n = lowerName(path);
   std::vector<unsigned char> head;
@@ -127,10 +128,12 @@ long long niftiDataBytes(const fs::path& path, long long& voxOffset) {
   if (sizeofHdr == 348) {
     float vo;
     std::memcpy(&vo, head.data() + 108, 4);
+    if (!(vo >= 0 && vo <= static_cast<float>(total))) return -3;  // also NaN
     voxOffset = static_cast<long long>(vo);
   } else if (sizeofHdr == 540 && head.size() >= 176) {
     long long vo;
     std::memcpy(&vo, head.data() + 168, 8);
+    if (vo < 0 || vo > total) return -3;
     voxOffset = vo;
   } else {
     return -1;  // byte-swapped or unusual: leave it to ITK
@@ -264,6 +267,7 @@ void checkComplete(const fs::path& path, const ImageInfo& info) {
   long long voxOffset = 0, compressed = -1;
   long long have = niftiDataBytes(path, voxOffset);
   if (have == -2) fail("{}: corrupt compressed data", path.string());
+  if (have == -3) fail("{}: corrupt header: the voxel data offset (vox_offset) is outside the file", path.string());
   if (have >= 0 && have < info.dataBytes)
     fail("{}: file is cut short: {} bytes of voxel data, the header announces {}", path.string(), have, info.dataBytes);
   have = mhaDataBytes(path, compressed);

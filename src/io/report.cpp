@@ -44,6 +44,8 @@ nlohmann::json readJson(const std::filesystem::path& path) {
     return nlohmann::json::parse(f);
   } catch (const nlohmann::json::parse_error& e) {
     fail("{}: not valid JSON (byte {}): {}", path.string(), e.byte, e.what());
+  } catch (const nlohmann::json::exception& e) {  // e.g. out_of_range: a number too large for a double
+    fail("{}: not valid JSON: {}", path.string(), e.what());
   }
 }
 

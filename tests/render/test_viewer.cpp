@@ -28,6 +28,7 @@
 #include "anatex/io/image_io.h"
 #include "anatex/io/png_io.h"
 #include "anatex/render/viewer.h"
+#include "harness.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -350,6 +351,33 @@ TEST(HttpServer, ServesFilesAndRefusesPathsOutsideTheRoot) {
     EXPECT_NE(std::string(e.what()).find("--port " + std::to_string(first.port())), std::string::npos) << e.what();
   }
   fs::remove_all(dir);
+}
+
+TEST(HttpServer, AnswersAreDecidedFromTheRequestBytesAlone) {
+  anatex::fuzz::Harness fuzzRoot("http");  // root/: viewer/index.html, "a b.nii.gz", .hidden/, link.txt -> ../secret.txt
+  const fs::path root = fs::canonical(fuzzRoot.dir() / "root");
+  auto answer = [&](const std::string& request) { return answerRequest(request, root); };
+  HttpAnswer a = answer("GET /viewer/?v=2 HTTP/1.1\r\nHost: localhost\r\n\r\n");
+  EXPECT_EQ(a.status, 200);
+  EXPECT_EQ(a.file, root / "viewer" / "index.html");
+  EXPECT_FALSE(a.head);
+  a = answer("HEAD /a%20b.nii.gz HTTP/1.1\r\n\r\nignored body");
+  EXPECT_EQ(a.status, 200);
+  EXPECT_TRUE(a.head);
+  EXPECT_EQ(a.file, root / "a b.nii.gz");
+  EXPECT_EQ(answer("GET /viewer/index.html HTTP/1.1").status, 200);  // no blank line yet: the server's 16 KB cap
+  EXPECT_EQ(answer("").status, 400);
+  EXPECT_EQ(answer("GET /viewer/index.html\r\n\r\n").status, 400);  // no version
+  EXPECT_EQ(answer("GET viewer/index.html HTTP/1.1\r\n\r\n").status, 400);
+  EXPECT_EQ(answer("GET /a%2 HTTP/1.1\r\n\r\n").status, 400);
+  EXPECT_EQ(answer("DELETE /viewer/index.html HTTP/1.1\r\n\r\n").status, 405);
+  EXPECT_EQ(answer("GET /link.txt HTTP/1.1\r\n\r\n").status, 403);
+  EXPECT_EQ(answer("GET /.hidden/x.txt HTTP/1.1\r\n\r\n").status, 403);
+  EXPECT_EQ(answer("GET /viewer/%2e%2e/%2e%2e/secret.txt HTTP/1.1\r\n\r\n").status, 403);
+  EXPECT_EQ(answer("GET /a%00b HTTP/1.1\r\n\r\n").status, 403);
+  a = answer("GET /missing.js HTTP/1.1\r\n\r\n");
+  EXPECT_EQ(a.status, 404);
+  EXPECT_TRUE(a.file.empty());
 }
 
 TEST(ViewCli, BadInputsGiveOneLineErrorsAndNoFiles) {

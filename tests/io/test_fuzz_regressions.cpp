@@ -1,0 +1,37 @@
+// Inputs the fuzzers found (docs/hardening.md), replayed through the fuzz harness: each
+// must be refused with a one-line anatex::Error that names the file.
+#include <filesystem>
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "anatex/io/image_io.h"
+#include "anatex/io/report.h"
+#include "fuzz_regressions.h"
+#include "test_util.h"
+
+namespace fs = std::filesystem;
+using namespace anatex;
+
+TEST(FuzzRegressions, IoInputsAreRefusedCleanly) {
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nifti"), 1);
+}
+
+// A NIfTI-1 header whose vox_offset (a float) is -2.4e30: converting it to a byte count
+// was undefined behaviour (UBSan: outside the range of long long).
+TEST(FuzzRegressions, NiftiVoxOffsetOutsideTheFileIsRefused) {
+  anatex::fuzz::Harness harness("nifti");
+  EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "nifti", "vox-offset-beyond-long-long.nii")));
+  const fs::path p = harness.dir() / "image.nii";  // what the harness wrote
+  testutil::expectError([&] { readImage<float>(p); }, "vox_offset");
+}
+
+// A number beyond a double's range is not a parse error for nlohmann::json but an
+// out_of_range exception, which readJson let through: every JSON input (m-reps, scenes,
+// materials) ended in "terminate called" instead of an error naming the file.
+TEST(FuzzRegressions, JsonNumberBeyondADoubleIsRefusedWithTheFileName) {
+  const fs::path dir = testutil::tempDir("fuzz-json");
+  std::ofstream(dir / "big.json") << "{\"x\": [1, -2.07e3085]}";
+  testutil::expectError([&] { readJson(dir / "big.json"); }, (dir / "big.json").string() + ": not valid JSON");
+  fs::remove_all(dir);
+}
