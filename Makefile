@@ -15,7 +15,7 @@ FUZZ_TARGETS ?=
 ASAN_BUILD ?= build-asan
 ASAN_CTEST ?=
 
-.PHONY: all deps configure build demo test bench clean fuzz-build fuzz test-asan
+.PHONY: all deps configure build demo test bench clean fuzz-deps fuzz-build fuzz test-asan
 
 all: build
 
@@ -40,7 +40,10 @@ $(FUZZ_BUILD)/CMakeCache.txt:
 	cmake -S . -B $(FUZZ_BUILD) -DCMAKE_BUILD_TYPE=Release -DANATEX_FUZZ=ON \
 	      -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++
 
-fuzz-build: deps $(FUZZ_BUILD)/CMakeCache.txt
+fuzz-deps:
+	@ANATEX_WITH_FUZZ=1 scripts/install-deps.sh
+
+fuzz-build: fuzz-deps $(FUZZ_BUILD)/CMakeCache.txt
 	cmake --build $(FUZZ_BUILD) -j $(JOBS)
 
 fuzz: fuzz-build

@@ -12,14 +12,14 @@ PKGS=(
   libcli11-dev nlohmann-json3-dev libfmt-dev libspdlog-dev
   libstb-dev libpng-dev zlib1g-dev
   libgtest-dev googletest
-  # make fuzz (libFuzzer targets, fuzz/): clang 14, its sanitizer, fuzzer and OpenMP runtimes
-  # (libclang-rt-14-dev is only a recommendation of clang, and apt runs without those)
-  clang libclang-rt-14-dev libfuzzer-14-dev libomp-14-dev
 )
 # Groups selected by environment variables:
 #   ANATEX_WITH_VIEWER=0  skip Chromium and Node/npm (the web viewer `anatex view` and
 #                         its headless test, which then skips); on by default
 #   ANATEX_WITH_EXEMPLARS=1  python3-skimage (CC0 exemplar photographs)
+#   ANATEX_WITH_FUZZ=1    what `make fuzz` needs (it sets this): clang 14, its sanitizer,
+#                         fuzzer and OpenMP runtimes (libclang-rt-14-dev is only a
+#                         recommendation of clang, and apt runs without those)
 if [[ "${ANATEX_WITH_VIEWER:-1}" == 1 ]]; then
   PKGS+=(chromium)
   # Node/npm only when no npm is on PATH: a Node from another source (e.g. NodeSource's
@@ -27,6 +27,7 @@ if [[ "${ANATEX_WITH_VIEWER:-1}" == 1 ]]; then
   if ! command -v npm >/dev/null 2>&1; then PKGS+=(nodejs npm); fi
 fi
 if [[ "${ANATEX_WITH_EXEMPLARS:-0}" == 1 ]]; then PKGS+=(python3-skimage); fi
+if [[ "${ANATEX_WITH_FUZZ:-0}" == 1 ]]; then PKGS+=(clang libclang-rt-14-dev libfuzzer-14-dev libomp-14-dev); fi
 
 missing=()
 for p in "${PKGS[@]}"; do
