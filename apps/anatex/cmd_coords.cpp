@@ -10,6 +10,7 @@
 #include "anatex/io/report.h"
 #include "anatex/medial/interpolate.h"
 #include "anatex/medial/mrep_io.h"
+#include "anatex/pipeline/memory.h"
 #include "anatex/io/png_io.h"
 #include "anatex/render/slices.h"
 #include "common.h"
@@ -59,18 +60,32 @@ void runCoords(CoordsArgs& a) {
       fail("--reference {}: grid ({}) does not match --label {} ({})", a.reference, grid.toString(), a.label,
            target->grid.toString());
   } else if (target) {
+    grid = target->grid;
     if (a.spacingGiven) {  // resample the label first (coords/label_coords.h, resampleLabel)
       if (!(a.spacing > 0)) fail("--spacing: must be > 0 mm (got {})", a.spacing);
-      target = resampleLabel(*target, a.spacing);
+      grid = resampledLabelGrid(target->grid, a.spacing);
     }
-    grid = target->grid;
   } else {
     if (!(a.spacing > 0)) fail("--spacing: must be > 0 mm (got {})", a.spacing);
     Box3 box = boundingBox(*model, a.margin);
     grid = Grid::covering(box.lo, box.hi, a.spacing);
   }
+  // The memory guard (pipeline/memory.h), before any work.
+  pipeline::MemoryEstimate memory;
+  pipeline::StageEstimate st;
+  st.stage = "coordinates";
+  st.scaledBytes = coordinatesPeakBytes(grid);
+  st.bytes = pipeline::kBaseBytes + st.scaledBytes;
+  st.field = a.reference.empty() ? "--spacing" : "--reference grid's spacing";
+  st.knobValue = grid.spacing.minCoeff();
+  st.what = fmt::format("a {} x {} x {} grid at {:.3g} mm", grid.size[0], grid.size[1], grid.size[2], st.knobValue);
+  memory.stages.push_back(st);
+  pipeline::checkMemory(memory, model ? a.mrep : a.label, maxMemoryBytes(a.common));
+  if (target && a.spacingGiven) target = resampleLabel(*target, a.spacing);
+
   OutputDir out(a.common.out);
   Report report("coords");
+  report.json()["memory"] = memory.toJson();
   report.setSeed(a.common.seed);
   auto& P = report.parameters();
   P["mrep"] = a.mrep;
@@ -148,6 +163,7 @@ void registerCoords(CLI::App& app) {
   sub->add_flag("--no-streamlines", a->noStreamlines, "Skip the du streamlines");
   sub->add_flag("--part", a->writePart, "Also write part.nii.gz (side 0 / side 1 / crest of every voxel)");
   addCommonOptions(sub, a->common);
+  addMemoryOption(sub, a->common);
   sub->callback([a] { runCoords(*a); });
 }
 

@@ -40,6 +40,7 @@ void registerDemo(CLI::App& app) {
   sub->add_option("--spacing", a->spacing, "Voxel size of the structures and the CT in mm, in [0.25, 4]")
       ->capture_default_str();
   addCommonOptions(sub, a->common);
+  addMemoryOption(sub, a->common);
   sub->get_option("--out")->required(false)->default_val("out/demo");
   sub->callback([a] { runDemo(*a); });
 }

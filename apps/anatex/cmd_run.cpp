@@ -36,6 +36,7 @@ void registerRun(CLI::App& app) {
   sub->add_option("scene", a->scene, "Scene file (JSON)")->required();
   sub->add_flag("--no-cache", a->noCache, "Recompute every structure even when DIR holds its unchanged result");
   addCommonOptions(sub, a->common);
+  addMemoryOption(sub, a->common);
   sub->callback([a] { run(*a); });
 }
 

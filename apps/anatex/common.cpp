@@ -14,6 +14,7 @@
 #include "anatex/io/image_io.h"
 #include "anatex/io/output_dir.h"
 #include "anatex/io/report.h"
+#include "anatex/pipeline/memory.h"
 #include "anatex/pipeline/run_scene.h"
 
 namespace anatex::cli {
@@ -27,6 +28,16 @@ void addCommonOptions(CLI::App* sub, CommonOptions& o) {
 }
 
 void applyCommon(const CommonOptions& o) { setThreadCount(o.threads); }
+
+void addMemoryOption(CLI::App* sub, CommonOptions& o) {
+  sub->add_option("--max-memory", o.maxMemory,
+                  "Refuse before any work when the estimated peak memory exceeds this, e.g. 8G or 512M "
+                  "(default: the memory available now)");
+}
+
+double maxMemoryBytes(const CommonOptions& o) {
+  return o.maxMemory.empty() ? 0.0 : pipeline::parseMemorySize(o.maxMemory, "--max-memory");
+}
 
 Progress makeProgress(const CommonOptions& o) {
   if (o.quiet || !::isatty(STDERR_FILENO)) return {};
@@ -64,8 +75,9 @@ void info(const CommonOptions& o, const std::string& line) {
 }
 
 void runSceneInto(const Scene& scene, bool cache, Report& report, const CommonOptions& o, const Progress& progress) {
-  OutputDir out(o.out);  // creates DIR if needed and checks it is writable
   pipeline::RunOptions r;
+  r.maxMemoryBytes = maxMemoryBytes(o);  // a bad --max-memory is refused before --out is touched
+  OutputDir out(o.out);  // creates DIR if needed and checks it is writable
   r.seed = o.seed;
   r.cache = cache;
   r.log = [o](const std::string& line) { info(o, line); };

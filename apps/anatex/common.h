@@ -22,10 +22,15 @@ struct CommonOptions {
   std::uint64_t seed = 1;
   int threads = 0;  // 0: all cores
   bool quiet = false;
+  std::string maxMemory;  // --max-memory (addMemoryOption): "" = the memory available now
 };
 
 // Adds --out (required), --seed, --threads and --quiet to a subcommand.
 void addCommonOptions(CLI::App* sub, CommonOptions& o);
+// Adds --max-memory (the memory guard, pipeline/memory.h) to a subcommand.
+void addMemoryOption(CLI::App* sub, CommonOptions& o);
+// --max-memory in bytes; 0 when not given (the guard then uses the memory available).
+double maxMemoryBytes(const CommonOptions& o);
 // Applies --threads.
 void applyCommon(const CommonOptions& o);
 // A progress callback that draws a bar on stderr when it is a terminal and not --quiet.
@@ -58,6 +63,12 @@ struct CoordsDir {
 // missing x2u.nii.gz (run `anatex coords` first)"), or volumes on different grids.
 CoordsDir loadCoordsDir(const std::string& dir, const std::string& flag = "--coords", bool withRegions = false,
                         bool withTransition = false);
+
+// SIGINT and SIGTERM stop any command within a second, leave --out as it was and exit
+// 130 (signals.cpp). Called once at the start of main().
+void installSignalHandlers();
+// Prints "anatex: cancelled" (once per process) and returns the exit status 130.
+int cancelledExit();
 
 // Command registration, one per cmd_*.cpp file.
 void registerPhantom(CLI::App& app);

@@ -4,9 +4,11 @@
 #include <string>
 
 #include "anatex/core/error.h"
+#include "anatex/core/progress.h"
 #include "common.h"
 
 int main(int argc, char** argv) {
+  anatex::cli::installSignalHandlers();
   CLI::App app{"anatex: model-based solid texture synthesis for anatomic volume illustration"};
   app.require_subcommand(1);
   app.set_version_flag("--version", ANATEX_VERSION);
@@ -27,9 +29,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "anatex: error: %s (see --help)\n", msg.c_str());
     return 2;
   } catch (const anatex::Cancelled&) {
-    std::fprintf(stderr, "anatex: cancelled\n");
-    return 130;
+    return anatex::cli::cancelledExit();
   } catch (const anatex::Error& e) {
+    if (anatex::cancelRequested()) return anatex::cli::cancelledExit();  // a Cancelled re-worded on its way up
     std::fprintf(stderr, "anatex: error: %s\n", e.what());
     return 1;
   } catch (const std::exception& e) {

@@ -46,6 +46,21 @@ MaskVolume selectLabel(const Volume<std::int32_t>& labels, int value, const std:
   return mask;
 }
 
+Grid resampledLabelGrid(const Grid& G, double spacingMm) {
+  Grid g = G;
+  Vec3 x0;
+  for (int a = 0; a < 3; ++a) {
+    const double extent = G.size[a] * G.spacing[a];
+    const double n = std::max(1.0, std::round(extent / spacingMm));
+    g.size[a] = static_cast<int>(std::min(n, 2147483647.0));
+    g.spacing[a] = spacingMm;
+    const double step = spacingMm / G.spacing[a];
+    x0[a] = -0.5 + 0.5 * step + 0.5 * (G.size[a] - n * step);
+  }
+  g.origin = G.indexToWorld(x0);
+  return g;
+}
+
 MaskVolume resampleLabel(const MaskVolume& mask, double spacingMm) {
   if (!(spacingMm > 0)) fail("resample label: spacing must be > 0 mm (got {})", spacingMm);
   const Grid& G = mask.grid;

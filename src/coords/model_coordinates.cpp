@@ -8,6 +8,9 @@
 
 namespace anatex {
 
+double coordinatesPeakBytes(const Grid& grid) { return 125.0 * static_cast<double>(grid.voxelCount()); }
+double coordinatesHeldBytes(const Grid& grid) { return 60.0 * static_cast<double>(grid.voxelCount()); }
+
 void CoordsOptions::validate() const {
   scan.validate();
   label.validate();

@@ -3,12 +3,36 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <mutex>
+#include <set>
 
 #include "anatex/core/error.h"
 
 namespace fs = std::filesystem;
 
 namespace anatex {
+
+namespace {
+// The live OutputDirs, for abandonAll(); the mutex also serialises commit() against it.
+std::mutex& registryMutex() {
+  static std::mutex m;
+  return m;
+}
+std::set<OutputDir*>& registry() {
+  static std::set<OutputDir*> r;
+  return r;
+}
+}  // namespace
+
+void OutputDir::abandonAll() noexcept {
+  std::lock_guard<std::mutex> lock(registryMutex());
+  for (OutputDir* d : registry()) {
+    std::error_code ec;
+    // twice: a worker thread may still be creating files in the staging folder
+    for (int pass = 0; pass < 2; ++pass) fs::remove_all(d->staging_, ec);
+    if (!d->committed_ && d->created_ && fs::is_empty(d->dir_, ec)) fs::remove(d->dir_, ec);
+  }
+}
 
 OutputDir::OutputDir(fs::path dir) : dir_(std::move(dir)) {
   if (dir_.empty()) fail("--out: no output folder given");
@@ -31,9 +55,13 @@ OutputDir::OutputDir(fs::path dir) : dir_(std::move(dir)) {
   }
   probe.close();
   fs::remove(staging_ / ".probe", ec);
+  std::lock_guard<std::mutex> lock(registryMutex());
+  registry().insert(this);
 }
 
 OutputDir::~OutputDir() {
+  std::lock_guard<std::mutex> lock(registryMutex());
+  registry().erase(this);
   std::error_code ec;
   fs::remove_all(staging_, ec);
   if (!committed_ && created_ && fs::is_empty(dir_, ec)) fs::remove(dir_, ec);
@@ -48,6 +76,7 @@ fs::path OutputDir::path(const std::string& name) {
 }
 
 void OutputDir::commit() {
+  std::lock_guard<std::mutex> lock(registryMutex());
   std::error_code ec;
   for (const auto& n : names_) {
     fs::path from = staging_ / n;

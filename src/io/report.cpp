@@ -15,8 +15,10 @@ Report::Report(std::string command) {
   json_["figures"] = nlohmann::json::object();
 }
 
-void Report::addStage(const std::string& name, double seconds) {
-  json_["stages"].push_back({{"name", name}, {"seconds", seconds}});
+void Report::addStage(const std::string& name, double seconds, double peakMB) {
+  nlohmann::json st = {{"name", name}, {"seconds", seconds}};
+  if (peakMB >= 0) st["peak_mb"] = peakMB;
+  json_["stages"].push_back(std::move(st));
 }
 
 void Report::write(const std::filesystem::path& path) {

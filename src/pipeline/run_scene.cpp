@@ -17,6 +17,7 @@
 #include "anatex/medial/mrep_io.h"
 #include "anatex/pipeline/figures.h"
 #include "anatex/pipeline/material.h"
+#include "anatex/pipeline/memory.h"
 #include "anatex/render/cut.h"
 #include "anatex/render/raycast.h"
 #include "anatex/render/slices.h"
@@ -294,6 +295,10 @@ json writtenScene(const Scene& scene) {
 void runScene(const Scene& scene, const RunOptions& options, Report& report, OutputDir& out,
               const Progress& progress) {
   scene.validate();
+  const double spacing = sceneSpacing(scene);
+  const MemoryEstimate memory = estimateMemory(scene, spacing);
+  checkMemory(memory, scene.file.string(), options.maxMemoryBytes);
+  report.json()["memory"] = memory.toJson();
   Run run(scene, options, report, out, progress);
   run.seed = scene.seed.value_or(options.seed);
   report.setSeed(run.seed);
@@ -306,7 +311,7 @@ void runScene(const Scene& scene, const RunOptions& options, Report& report, Out
     run.ctRead = report.stage("read ct", [&] { return readImage<std::int16_t>(scene.ct); });
     run.ct = &run.ctRead;
   }
-  run.spacing = scene.spacingMm > 0 ? scene.spacingMm : run.ct ? std::max(0.25, run.ct->grid.spacing.minCoeff()) : 1.0;
+  run.spacing = spacing;
 
   std::vector<std::unique_ptr<Structure>> done;
   for (std::size_t s = 0; s < scene.structures.size(); ++s) {

@@ -9,6 +9,9 @@
 
 namespace anatex {
 
+double cutPeakBytes(double pixels) { return 16.0 * pixels; }
+double cutawayPeakBytes(double pixels) { return 32.0 * pixels; }
+
 void CutOptions::validate() const {
   plane.validate("cut.plane");
   if (!std::isfinite(up[0]) || !std::isfinite(up[1]) || !std::isfinite(up[2]) || up.norm() < 1e-9)

@@ -317,7 +317,8 @@ Scene parseScene(const json& j, const fs::path& file) {
   }
   if (j.contains("spacing_mm")) {
     s.spacingMm = getNumber(c, j["spacing_mm"], "spacing_mm");
-    if (!(s.spacingMm >= 0.25 && s.spacingMm <= 8)) c.bad("spacing_mm", "must be in [0.25, 8]");
+    // no lower bound but 0.01 mm: the memory guard (pipeline/memory.h) refuses what does not fit
+    if (!(s.spacingMm >= 0.01 && s.spacingMm <= 8)) c.bad("spacing_mm", "must be in [0.01, 8]");
   }
   if (j.contains("seed")) s.seed = c.getUnsigned(j["seed"], "seed");
   if (j.contains("exports")) s.exports = parseExports(c, j["exports"]);
@@ -362,7 +363,7 @@ Scene parseScene(const json& j, const fs::path& file) {
       S.value = getInt(c, e["value"], f + ".value");
       if (e.contains("spacing_mm")) {
         S.labelSpacingMm = getNumber(c, e["spacing_mm"], f + ".spacing_mm");
-        if (!(S.labelSpacingMm >= 0.25 && S.labelSpacingMm <= 8)) c.bad(f + ".spacing_mm", "must be in [0.25, 8]");
+        if (!(S.labelSpacingMm >= 0.01 && S.labelSpacingMm <= 8)) c.bad(f + ".spacing_mm", "must be in [0.01, 8]");
       }
     }
     if (hasM && e.contains("spacing_mm")) c.bad(f + ".spacing_mm", "only with \"label\" (m-reps use the scene's spacing_mm)");
@@ -457,6 +458,19 @@ void Scene::validate() const {
 }
 
 MaskVolume cropLabel(const Volume<std::int32_t>& labels, int value, double marginMm, const std::string& source) {
+  const Grid g = cropLabelGrid(labels, value, marginMm, source);
+  const Vec3 q = labels.grid.worldToIndex(g.origin);  // integer up to rounding
+  const Index3 lo{static_cast<int>(std::lround(q[0])), static_cast<int>(std::lround(q[1])),
+                  static_cast<int>(std::lround(q[2]))};
+  MaskVolume mask(g, 0);
+  for (int k = 0; k < g.size[2]; ++k)
+    for (int j = 0; j < g.size[1]; ++j)
+      for (int i = 0; i < g.size[0]; ++i)
+        mask.at(i, j, k) = labels.at(lo[0] + i, lo[1] + j, lo[2] + k) == value ? 1 : 0;
+  return mask;
+}
+
+Grid cropLabelGrid(const Volume<std::int32_t>& labels, int value, double marginMm, const std::string& source) {
   const Grid& G = labels.grid;
   Index3 lo{G.size[0], G.size[1], G.size[2]}, hi{-1, -1, -1};
   for (int k = 0; k < G.size[2]; ++k)
@@ -475,12 +489,7 @@ MaskVolume cropLabel(const Volume<std::int32_t>& labels, int value, double margi
   Grid g = G;
   g.origin = G.indexToWorld(lo[0], lo[1], lo[2]);
   g.size = {hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1};
-  MaskVolume mask(g, 0);
-  for (int k = 0; k < g.size[2]; ++k)
-    for (int j = 0; j < g.size[1]; ++j)
-      for (int i = 0; i < g.size[0]; ++i)
-        mask.at(i, j, k) = labels.at(lo[0] + i, lo[1] + j, lo[2] + k) == value ? 1 : 0;
-  return mask;
+  return g;
 }
 
 }  // namespace anatex

@@ -12,6 +12,11 @@
 
 namespace anatex::synth {
 
+double guidedPeakBytes(double voxels, int exemplarSize, int exemplars) {
+  return 110.0 * voxels + 150.0 * double(exemplarSize) * exemplarSize * std::max(1, exemplars);
+}
+double textureWritePeakBytes(double voxels) { return 125.0 * voxels; }
+
 Orient parseOrient(const std::string& s) {
   if (s == "none") return Orient::None;
   if (s == "du") return Orient::Du;

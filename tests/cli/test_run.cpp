@@ -8,6 +8,11 @@
 //  * the TotalSegmentator example (examples/totalsegmentator.json) on ../shared/data.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <iostream>
+#include <map>
 
 #include <chrono>
 #include <cstdlib>
@@ -373,6 +378,155 @@ TEST_F(RunScene, UnwritableOutIsRefusedBeforeAnyWork) {
   EXPECT_EQ(r.rc, 1) << r.describe();
   EXPECT_NE(r.err.find("afile/out"), std::string::npos) << r.err;
   EXPECT_EQ(slurp(dir_ / "afile"), "x");
+}
+
+// ------------------------------------------------------------------ memory guard
+
+// Issue 20, item 4: a 0.1 mm grid over the whole CT is refused before any work, in well
+// under the time any stage would take, with one line naming the stage, the estimate and
+// the fix (pipeline/memory.h).
+TEST_F(RunScene, MemoryGuardRefusesAFineGridOverTheWholeCt) {
+  makeData();
+  {  // a label that covers the whole CT
+    anatex::Grid g = anatex::readImageInfo(dir_ / "data" / "ct.nii.gz").grid;
+    anatex::writeImage(dir_ / "data" / "all.nii.gz", anatex::Volume<std::int32_t>(g, 1));
+  }
+  json scene = goodScene();
+  scene["structures"] = json::parse(R"([{"name": "all", "label": "data/all.nii.gz", "value": 1, "spacing_mm": 0.1,
+                                         "material": {"exemplar": "generated:blobs"}}])");
+  scene["render"].erase("cutaway");
+  const auto t0 = std::chrono::steady_clock::now();
+  // --max-memory 8G: the same refusal on any machine (96 mm at 0.1 mm: 960^3 voxels, ~110 GB)
+  writeScene(scene);
+  const fs::path out = dir_ / "out";
+  fs::create_directories(out);
+  std::ofstream(out / "old.txt") << "keep me";
+  const RunResult r = anatex({"run", "scene.json", "--out", "out", "--quiet", "--max-memory", "8G"});
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r.rc, 1) << r.describe();
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.describe();
+  for (const char* n : {"scene.json: stage \"all: coordinates\"", "GB of memory", "960 x 960 x 960 grid at 0.1 mm",
+                        "8.0 GB of --max-memory", "use a larger structures[0].spacing_mm (about 0.2", " mm fits)"})
+    EXPECT_NE(r.err.find(n), std::string::npos) << "missing \"" << n << "\" in " << r.err;
+  EXPECT_EQ(tree(out), std::set<std::string>{"old.txt"});
+  EXPECT_LT(seconds, 10.0) << "the guard must refuse before the work starts";
+  std::cout << "memory guard refused the 0.1 mm scene in " << seconds << " s\n";
+  // Without --max-memory the limit is the memory available now.
+  const RunResult r2 = anatex({"run", "scene.json", "--out", "out", "--quiet"});
+  EXPECT_EQ(r2.rc, 1) << r2.describe();
+  EXPECT_NE(r2.err.find("available (--max-memory sets the limit)"), std::string::npos) << r2.err;
+  // A bad --max-memory is refused naming the flag.
+  const RunResult r3 = anatex({"run", "scene.json", "--out", "out", "--quiet", "--max-memory", "8 apples"});
+  EXPECT_EQ(r3.rc, 1) << r3.describe();
+  EXPECT_NE(r3.err.find("--max-memory 8 apples"), std::string::npos) << r3.err;
+  EXPECT_EQ(tree(out), std::set<std::string>{"old.txt"});
+}
+
+// The estimate of a run that fits is in report.json, and it is not below the measured
+// peak by more than a little: a guard that underestimates lets a run die late.
+TEST_F(RunScene, MemoryEstimateIsInTheReportAndCoversTheMeasuredPeak) {
+  makeData();
+  json scene = goodScene();
+  scene["spacing_mm"] = 0.5;  // the m-rep structure: about 0.3 M voxels
+  writeScene(scene);
+  const RunResult r = anatex({"run", "scene.json", "--out", "out", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  const json rep = anatex::readJson(dir_ / "out" / "report.json");
+  ASSERT_TRUE(rep.contains("memory")) << rep.dump();
+  const double estimate = rep["memory"]["estimated_peak_mb"].get<double>();
+  std::map<std::string, double> measured;
+  for (const auto& s : rep["stages"]) measured[s["name"].get<std::string>()] = s.value("peak_mb", 0.0);
+  for (const auto& s : rep["memory"]["stages"]) EXPECT_TRUE(measured.count(s["stage"].get<std::string>())) << s.dump();
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "ASan's shadow memory inflates the measured peaks";
+#endif
+  const double peak = rep["peak_memory_mb"].get<double>();
+  EXPECT_GE(estimate, 0.8 * peak) << rep["memory"].dump() << " vs " << rep["stages"].dump();
+  EXPECT_LE(estimate, 4.0 * peak) << rep["memory"].dump() << " vs " << rep["stages"].dump();
+}
+
+// ------------------------------------------------------------------ interruption
+
+// Issue 20, item 6: SIGINT or SIGTERM during a stage stops `anatex run` within about a
+// second (apps/anatex/signals.cpp), exits 130 and leaves --out as it was.
+class Interrupt : public RunScene {
+ protected:
+  struct Outcome {
+    int status = -1;       // exit status, or 128 + signal
+    double seconds = -1;   // from the signal to the exit
+    std::string err;
+  };
+  // Starts `anatex run scene.json --out OUT`, waits until its stderr shows `stageLine`,
+  // sends `sig` and waits for the exit.
+  Outcome interruptAt(const std::string& out, const std::string& stageLine, int sig) {
+    const fs::path errFile = dir_ / "run-stderr.txt";
+    const std::string cmd = "cd " + testutil::shellQuote(dir_.string()) + " && exec " +
+                            testutil::shellQuote(ANATEX_CLI) + " run scene.json --out " + testutil::shellQuote(out) +
+                            " --threads 1 >/dev/null 2>" + testutil::shellQuote(errFile.string()) + " </dev/null";
+    const pid_t pid = fork();
+    if (pid == 0) {
+      execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+      _exit(127);
+    }
+    Outcome o;
+    const auto start = std::chrono::steady_clock::now();
+    bool seen = false;
+    while (std::chrono::steady_clock::now() - start < std::chrono::seconds(120)) {
+      if (slurp(errFile).find(stageLine) != std::string::npos) {
+        seen = true;
+        break;
+      }
+      int st = 0;
+      if (waitpid(pid, &st, WNOHANG) == pid) {
+        ADD_FAILURE() << "anatex ended before \"" << stageLine << "\": " << slurp(errFile);
+        return o;
+      }
+      usleep(20000);
+    }
+    EXPECT_TRUE(seen) << "no \"" << stageLine << "\" in " << slurp(errFile);
+    usleep(300000);  // well inside the stage
+    const auto t0 = std::chrono::steady_clock::now();
+    kill(pid, sig);
+    int st = 0;
+    waitpid(pid, &st, 0);
+    o.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    o.status = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+    o.err = slurp(errFile);
+    return o;
+  }
+  json slowScene() const {
+    json s = goodScene();
+    s["spacing_mm"] = 0.4;  // the m-rep structure's texture takes a few seconds
+    return s;
+  }
+};
+
+TEST_F(Interrupt, SigintDuringTheTextureLeavesOutAsItWas) {
+  makeData();
+  writeScene(slowScene());
+  const fs::path out = dir_ / "out";
+  fs::create_directories(out / "ell");
+  std::ofstream(out / "old.txt") << "keep me";
+  std::ofstream(out / "ell" / "texture.nii.gz") << "an earlier run's file";
+  const auto before = tree(out);
+  const Outcome o = interruptAt("out", "ell: texture", SIGINT);
+  EXPECT_EQ(o.status, 130) << o.err;
+  EXPECT_NE(o.err.find("anatex: cancelled"), std::string::npos) << o.err;
+  EXPECT_LT(o.seconds, 3.0) << "stopped " << o.seconds << " s after the signal";
+  std::cout << "SIGINT during the texture: stopped in " << o.seconds << " s\n";
+  EXPECT_EQ(tree(out), before);
+  EXPECT_EQ(slurp(out / "old.txt"), "keep me");
+  EXPECT_EQ(slurp(out / "ell" / "texture.nii.gz"), "an earlier run's file");
+}
+
+TEST_F(Interrupt, SigtermDuringTheCoordinatesRemovesTheOutFolderItCreated) {
+  makeData();
+  writeScene(slowScene());
+  const Outcome o = interruptAt("new-out", "ell: coordinates", SIGTERM);
+  EXPECT_EQ(o.status, 130) << o.err;
+  EXPECT_LT(o.seconds, 3.0) << "stopped " << o.seconds << " s after the signal";
+  std::cout << "SIGTERM during the coordinates: stopped in " << o.seconds << " s\n";
+  EXPECT_FALSE(fs::exists(dir_ / "new-out"));
 }
 
 TEST(SceneFile, DefaultsAndResolvedPaths) {

@@ -91,6 +91,9 @@ MaskVolume selectLabel(const Volume<std::int32_t>& labels, int value, const std:
 // little room: see tests/synth/test_guided_real.cpp).
 // Throws anatex::Error when spacingMm is not > 0 or the result would exceed 2^31 voxels.
 MaskVolume resampleLabel(const MaskVolume& mask, double spacingMm);
+// The grid resampleLabel(mask, spacingMm) gives a mask on `grid`, without resampling
+// (and without its 2^31-voxel limit: for estimates).
+Grid resampledLabelGrid(const Grid& grid, double spacingMm);
 
 struct LabelCoordsOptions {
   // u end caps: voxels within capFraction * (extent along the principal axis) of either

@@ -39,6 +39,14 @@ struct ModelCoordinates {
   std::vector<std::pair<std::string, double>> stageSeconds;
 };
 
+// Memory (the guard of pipeline/memory.h): the peak resident bytes that computing the
+// coordinates on `grid` takes (an m-rep's scan conversion or a label's distance maps,
+// frames, regions and streamlines), and the bytes the result holds afterwards. Linear
+// fits of measured per-stage peaks (report.json "peak_mb"; docs/hardening.md, Memory):
+// 115-120 B per voxel from 0.25 to 3.8 M voxels, about 60 B held.
+double coordinatesPeakBytes(const Grid& grid);
+double coordinatesHeldBytes(const Grid& grid);
+
 // From an m-rep on `grid`. `target` (optional, on `grid`): the voxels that must get
 // coordinates (e.g. the structure's label). Throws anatex::Error (naming `source`) when
 // the model is illegal (medial/legality.h) or does not meet the grid.

@@ -7,6 +7,12 @@
 // (an exception), the destructor removes the staging folder: a failed command leaves
 // no new or half-written files, and the files already in DIR are untouched; a DIR that
 // the constructor created is removed again.
+//
+// abandonAll() does the destructor's cleanup for every OutputDir alive in the process at
+// once, from another thread: the CLI's signal watchdog (apps/anatex/signals.cpp) calls it
+// just before it ends the process, so an interrupted command leaves DIR as it was. A
+// commit() under way finishes first (it holds the same lock), so DIR never holds half
+// of a commit.
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -27,6 +33,8 @@ class OutputDir {
   std::filesystem::path finalPath(const std::string& name) const { return dir_ / name; }
   const std::filesystem::path& dir() const { return dir_; }
   void commit();
+  // Thread-safe; see the header comment.
+  static void abandonAll() noexcept;
 
  private:
   std::filesystem::path dir_, staging_;

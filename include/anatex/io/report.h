@@ -18,18 +18,22 @@ class Report {
   nlohmann::json& figures() { return json_["figures"]; }
   nlohmann::json& json() { return json_; }
   void setSeed(std::uint64_t seed) { json_["seed"] = seed; }
-  // Records the seconds of a finished stage (stages keep their order).
-  void addStage(const std::string& name, double seconds);
-  // Times f() as stage `name` and returns its result.
+  // Records the seconds of a finished stage (stages keep their order) and, when >= 0,
+  // its peak resident memory in MB ("peak_mb").
+  void addStage(const std::string& name, double seconds, double peakMB = -1);
+  // Times f() as stage `name`, with its peak memory (core/system.h stagePeakMemoryMB:
+  // the resident peak while the stage ran, the memory held from earlier stages
+  // included), and returns its result. Stages do not nest.
   template <class F>
   auto stage(const std::string& name, F&& f) {
     Stopwatch sw;
+    resetStagePeak();
     if constexpr (std::is_void_v<decltype(f())>) {
       f();
-      addStage(name, sw.seconds());
+      addStage(name, sw.seconds(), stagePeakMemoryMB());
     } else {
       auto r = f();
-      addStage(name, sw.seconds());
+      addStage(name, sw.seconds(), stagePeakMemoryMB());
       return r;
     }
   }

@@ -41,6 +41,10 @@
 // "NAME: material", "NAME: texture", "NAME: write" (or "NAME: cached"), "cuts",
 // "cutaway", "write ct"; figures per structure and "cutaway".
 //
+// Memory: after Scene::validate and before any stage, the peak of every stage is
+// estimated (pipeline/memory.h) and a run that would not fit RunOptions::maxMemoryBytes
+// is refused; report.json "memory" holds the estimate.
+//
 // Errors: anatex::Error, one line naming the scene file and field (Scene::validate runs
 // first, before anything is staged) or the stage's input. On an error nothing is
 // committed: the caller's OutputDir leaves its folder as it was.
@@ -65,6 +69,9 @@ struct RunOptions {
   bool cache = true;       // reuse unchanged structures of an earlier run into the same folder (--no-cache: off)
   // Called with a short line as each stage starts ("scm: coordinates", "cuts", ...); may be empty.
   std::function<void(const std::string&)> log;
+  // The memory guard (pipeline/memory.h): refuse a run estimated to need more bytes than
+  // this (--max-memory); <= 0: the memory available when the run starts.
+  double maxMemoryBytes = 0;
 };
 
 // Runs the scene (above) and stages its outputs in `out`; fills `report`. The threads are

@@ -52,6 +52,13 @@ Vec3 cutPixelToWorld(const CutOptions& options, double x, double y);
 // naming "cut.plane" when the plane does not meet the mask.
 void fitCutToMask(CutOptions& options, const MaskVolume& mask, double marginMM);
 
+// Memory (the guard of pipeline/memory.h): the peak resident bytes of a cut of
+// `pixels` pixels (the image, its samples and the PNG buffer; about 16 B per pixel) and
+// of a cutaway of `pixels` pixels (render/raycast.h; about 30 B per pixel measured at
+// 1024^2, docs/hardening.md, Memory).
+double cutPeakBytes(double pixels);
+double cutawayPeakBytes(double pixels);
+
 // Renders the cut. Throws anatex::Error (from validate()) for bad options or scene.
 // Deterministic and thread-count independent.
 Image2D renderCut(const RenderScene& scene, const CutOptions& options, const Progress& progress = {});

@@ -145,5 +145,7 @@ Scene readScene(const std::filesystem::path& file);
 // box grown by marginMm (clamped to the grid). Throws anatex::Error naming `source`
 // when the value is absent.
 MaskVolume cropLabel(const Volume<std::int32_t>& labels, int value, double marginMm, const std::string& source);
+// The grid cropLabel() returns, without the mask.
+Grid cropLabelGrid(const Volume<std::int32_t>& labels, int value, double marginMm, const std::string& source);
 
 }  // namespace anatex

@@ -103,6 +103,15 @@ struct GuidedResult {
   std::array<float, 3> modelScale{0, 0, 0};  // what Init::Model used (0 with Init::Random)
 };
 
+// Memory (the guard of pipeline/memory.h): the peak resident bytes of synthesizeGuided
+// on `voxels` grid voxels (an upper bound of the engine's solid, the mask's box) with
+// `exemplars` exemplar images of at most exemplarSize^2 pixels, the coordinates it reads
+// included; and of writing the texture exports (NIfTI, NRRD, RGBA copies and their
+// compressed buffers). Linear fits of measured peaks (docs/hardening.md, Memory): about
+// 110 B and 125 B per voxel, 150 B per exemplar pixel.
+double guidedPeakBytes(double voxels, int exemplarSize, int exemplars);
+double textureWritePeakBytes(double voxels);
+
 GuidedResult synthesizeGuided(const CoordinateField& field, const Frames& frames, const Volume<float>* transition,
                               const GuidedMaterial& material, const GuidedOptions& options,
                               const Progress& progress = {});
