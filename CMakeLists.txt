@@ -29,6 +29,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)  # the library's warnings (core/log.h), confined to src/core/log.cpp
 find_package(CLI11 REQUIRED)
 find_package(nanoflann REQUIRED)
 find_package(PkgConfig REQUIRED)
@@ -54,7 +55,7 @@ endforeach()
 add_library(anatex STATIC ${ANATEX_SOURCES})
 target_include_directories(anatex PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(anatex PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json fmt::fmt
-                      PRIVATE nanoflann::nanoflann PkgConfig::STB ZLIB::ZLIB ${ITK_LIBRARIES})
+                      PRIVATE spdlog::spdlog nanoflann::nanoflann PkgConfig::STB ZLIB::ZLIB ${ITK_LIBRARIES})
 target_compile_options(anatex PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_compile_definitions(anatex PUBLIC ANATEX_VERSION="${PROJECT_VERSION}")
 

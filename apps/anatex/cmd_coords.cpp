@@ -82,6 +82,7 @@ void runCoords(CoordsArgs& a) {
   P["tip_spacing_mm"] = a.opt.scan.tipSpacing;
   P["slab_thickness_mm"] = a.opt.scan.slabThickness;
   P["newton_polish"] = a.opt.scan.newtonPolish;
+  if (!a.mrep.empty()) P["strict"] = a.opt.strictLegality;
   P["smoothing_iterations"] = a.opt.frames.smoothingIterations;
   P["streamline_seed_spacing_mm"] = a.opt.streamlines.seedSpacing;
 
@@ -146,6 +147,9 @@ void registerCoords(CLI::App& app) {
   sub->add_option("--seed-spacing", a->opt.streamlines.seedSpacing, "Streamline seed spacing in mm")
       ->capture_default_str();
   sub->add_flag("--no-streamlines", a->noStreamlines, "Skip the du streamlines");
+  sub->add_flag("--strict", a->opt.strictLegality,
+                "Refuse an illegal m-rep (spokes that cross or point through the sheet) instead of warning "
+                "and converting it");
   sub->add_flag("--part", a->writePart, "Also write part.nii.gz (side 0 / side 1 / crest of every voxel)");
   addCommonOptions(sub, a->common);
   sub->callback([a] { runCoords(*a); });

@@ -2,7 +2,10 @@
 
 #include <algorithm>
 
+#include <fmt/format.h>
+
 #include "anatex/core/error.h"
+#include "anatex/core/log.h"
 #include "anatex/core/system.h"
 #include "anatex/medial/legality.h"
 
@@ -58,6 +61,19 @@ void finish(ModelCoordinates& out, const CoordsOptions& opt, const RegionOptions
 
 }  // namespace
 
+nlohmann::json legalityJson(const LegalityReport& r) {
+  nlohmann::json j{{"legal", r.legal},
+                   {"summary", r.summary()},
+                   {"failures", r.failures},
+                   {"triangles_checked", r.trianglesChecked},
+                   {"triangles_degenerate", r.trianglesDegenerate}};
+  if (!r.issues.empty()) {
+    const auto& q = r.issues.front();
+    j["first"] = {{"what", q.what}, {"u", q.u}, {"v", q.v}, {"tau", q.tau}, {"side", q.side}};
+  }
+  return j;
+}
+
 ModelCoordinates coordinatesFromMRep(const MRep& model, const std::string& source, const Grid& grid,
                                      const MaskVolume* target, const CoordsOptions& opt, const Progress& progress) {
   opt.validate();
@@ -66,7 +82,11 @@ ModelCoordinates coordinatesFromMRep(const MRep& model, const std::string& sourc
   Stopwatch sw;
   LegalityReport legal = checkLegality(model);
   out.stageSeconds.emplace_back("legality", sw.seconds());
-  if (!legal.legal) fail("{}: illegal m-rep: {}", source, legal.summary());
+  if (!legal.legal) {
+    if (opt.strictLegality) fail("{}: illegal m-rep: {}", source, legal.summary());
+    logWarning(fmt::format("{}: illegal m-rep: {}; converted anyway (overlapping voxels take the smallest tau)",
+                           source, legal.summary()));
+  }
   sw.reset();
   ScanResult sc = scanConvert(model, grid, opt.scan, target, progress);
   out.stageSeconds.emplace_back("scan_conversion", sw.seconds());
@@ -79,7 +99,7 @@ ModelCoordinates coordinatesFromMRep(const MRep& model, const std::string& sourc
   f["tetrahedra"] = sc.tetrahedra;
   f["lattice"] = {{"cell_subdivision", sc.cellSubdivision}, {"fold_samples", sc.foldSamples}, {"tau_slabs", sc.tauSlabs}};
   f["newton_polished_voxels"] = sc.newtonPolished;
-  f["legality"] = legal.summary();
+  f["legality"] = legalityJson(legal);
   if (target) {
     f["label_voxels"] = sc.labelVoxels;
     f["label_coverage_before_fill"] = sc.labelVoxels ? static_cast<double>(sc.labelCovered) / sc.labelVoxels : 0.0;

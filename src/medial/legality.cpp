@@ -1,5 +1,6 @@
 #include "anatex/medial/legality.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -31,11 +32,22 @@ LegalityReport checkLegality(const MRep& m, int n) {
     return (B.p - A.p).cross(C.p - A.p).norm() * ((A.S + B.S + C.S) / 3.0).norm();
   };
   const double kTangent = 0.05;  // spokes within ~3 degrees of the sheet count as tangent
+  // A triangle whose area is below kDegenerate times its longest edge squared has no
+  // orientation to judge (its sign is rounding noise): the lattice triangles on the spine
+  // of an elliptical s-rep, where lines i and L - i share their spine points and the end
+  // lines 0 and L/2 run along the spine itself, are collinear.
+  const double kDegenerate = 1e-6;
+  auto degenerate = [&](const std::array<int, 3>& t) {
+    const auto &A = L.nodes[t[0]], &B = L.nodes[t[1]], &C = L.nodes[t[2]];
+    const double e2 = std::max({(B.p - A.p).squaredNorm(), (C.p - A.p).squaredNorm(), (C.p - B.p).squaredNorm()});
+    return !((B.p - A.p).cross(C.p - A.p).norm() > kDegenerate * e2);
+  };
   // majority sign per side
   long votes[2] = {0, 0};
   for (std::size_t k = 0; k < L.triangles.size(); ++k) {
     int side = L.trianglePart[k] == PartSide0 ? 0 : L.trianglePart[k] == PartSide1 ? 1 : -1;
     if (side < 0) continue;
+    if (degenerate(L.triangles[k])) continue;
     double d = det(L.triangles[k], 0.0);
     if (std::abs(d) > kTangent * scaleOf(L.triangles[k])) votes[side] += d > 0 ? 1 : -1;
   }
@@ -43,13 +55,26 @@ LegalityReport checkLegality(const MRep& m, int n) {
     ++rep.failures;
     if (rep.issues.size() < 20) {
       const auto &A = L.nodes[t[0]], &B = L.nodes[t[1]], &C = L.nodes[t[2]];
-      rep.issues.push_back({(A.u + B.u + C.u) / 3.0, (A.v + B.v + C.v) / 3.0, tau, side, what});
+      // u wraps for the elliptical topology: average the corners on the same side of the seam
+      double ua = A.u, ub = B.u, uc = C.u;
+      if (m.wrapsRows()) {
+        const double hi = std::max({ua, ub, uc});
+        for (double* q : {&ua, &ub, &uc})
+          if (hi - *q > 0.5) *q += 1.0;
+      }
+      double u = (ua + ub + uc) / 3.0;
+      u -= std::floor(u);
+      rep.issues.push_back({u, (A.v + B.v + C.v) / 3.0, tau, side, what});
     }
   };
   for (std::size_t k = 0; k < L.triangles.size(); ++k) {
     int side = L.trianglePart[k] == PartSide0 ? 0 : L.trianglePart[k] == PartSide1 ? 1 : -1;
     if (side < 0) continue;
     const auto& t = L.triangles[k];
+    if (degenerate(t)) {
+      ++rep.trianglesDegenerate;
+      continue;
+    }
     ++rep.trianglesChecked;
     double scale = scaleOf(t);
     double d0 = det(t, 0.0);

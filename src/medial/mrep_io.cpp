@@ -474,6 +474,36 @@ void writeMRepJson(const std::filesystem::path& path, const MRep& m) {
 
 // ==================================================================== .srep.json
 
+json toSRepJson(const MRep& m, const std::string& cs) {
+  if (cs != "LPS" && cs != "RAS") fail("s-rep writer: coordinate system \"{}\" must be \"LPS\" or \"RAS\"", cs);
+  auto tag = [&](const Vec3& lps) {
+    const Vec3 v = cs == "RAS" ? flipXY(lps) : lps;
+    return json{{"CoordinateSystem", cs}, {"Value", writeVec(v)}};
+  };
+  auto spoke = [&](const Vec3& base, const Spoke& s) {
+    return json{{"SkeletalPoint", tag(base)}, {"Direction", tag(s.r * s.U)}};
+  };
+  json skel = json::array();
+  for (int i = 0; i < m.rows; ++i) {
+    json line = json::array();
+    for (int k = 0; k < m.cols; ++k) {
+      const MedialAtom& a = m.atom(i, k);
+      json e{{"UpSpoke", spoke(a.x, a.spokes[0])}, {"DownSpoke", spoke(a.x, a.spokes[1])}};
+      if (a.crest) e["CrestSpoke"] = spoke(a.crestOrigin(), *a.crest);
+      line.push_back(std::move(e));
+    }
+    skel.push_back(std::move(line));
+  }
+  if (m.topology == GridTopology::Elliptical)
+    return json{{"EllipticalSRep", {{"CrestPoints", m.rows}, {"Steps", m.cols - 1}, {"Skeleton", std::move(skel)}}}};
+  return json{{"RectangularGridSRep", {{"Rows", m.rows}, {"Cols", m.cols}, {"Skeleton", std::move(skel)}}}};
+}
+
+void writeSRepJson(const std::filesystem::path& path, const MRep& m, const std::string& cs) {
+  m.validate(path.string());
+  writeJson(path, toSRepJson(m, cs));
+}
+
 MRep parseSRepJson(const json& j, const std::string& src) {
   if (!j.is_object()) fail("{}: expected a JSON object at the top level, got {}", src, typeName(j));
   MRep m;

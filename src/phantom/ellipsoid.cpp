@@ -1,5 +1,6 @@
 #include "anatex/phantom/ellipsoid.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "anatex/core/error.h"
@@ -88,6 +89,73 @@ MRep ellipsoidMRep(const EllipsoidAxes& e, int rows, int cols) {
     }
   }
   return m;
+}
+
+MRep ellipsoidEllipticalSRep(const EllipsoidAxes& e, int lines, int steps) {
+  e.validate();
+  if (lines < 3 || steps < 1)
+    fail("elliptical s-rep: need at least 3 lines and 1 step (got {} x {})", lines, steps);
+  const double ma = e.ma(), mb = e.mb(), k = (ma * ma - mb * mb) / ma;
+  MRep m;
+  m.rows = lines;
+  m.cols = steps + 1;
+  m.topology = GridTopology::Elliptical;
+  m.name = "EllipticalSRep";
+  m.atoms.resize(static_cast<std::size_t>(m.rows) * m.cols);
+  for (int i = 0; i < lines; ++i) {
+    // theta_i = pi - 2 pi i / L, written through the line's mirror so that lines i and L - i
+    // get bit-identical spine points (cos(pi - x) and cos(pi + x) may differ in the last bit)
+    const int mirror = std::min(i, (lines - i) % lines);
+    const double ct = std::cos(M_PI - 2.0 * M_PI * mirror / lines);
+    const double st = (i == mirror ? 1.0 : -1.0) * std::sin(M_PI - 2.0 * M_PI * mirror / lines);
+    const Vec2 spine(k * ct, 0.0), rim(ma * ct, mb * st);
+    for (int j = 0; j <= steps; ++j) {
+      const double t = static_cast<double>(j) / steps;
+      Vec2 mp = j == steps ? rim : Vec2(spine + t * (rim - spine));
+      if (j == 0) mp = spine;
+      MedialAtom& at = m.atom(i, j);
+      at.x = Vec3(mp[0], mp[1], 0);
+      for (int sd = 0; sd < 2; ++sd) {
+        Vec3 S = ellipsoidSpoke(e, mp[0], mp[1], sd);
+        at.spokes[sd] = {S.normalized(), S.norm()};
+      }
+      if (j == steps) {
+        Vec3 S = ellipsoidSpoke(e, mp[0], mp[1], 0);
+        S[2] = 0;
+        at.crest = Spoke{S.normalized(), S.norm()};
+      }
+    }
+  }
+  return m;
+}
+
+Vec2 ellipsoidEllipticalUV(const EllipsoidAxes& e, double xm, double ym) {
+  const double ma = e.ma(), mb = e.mb(), k = (ma * ma - mb * mb) / ma, q = mb * mb / ma;
+  auto g = [&](double t) {
+    double ax = k + t * q, ay = t * mb;
+    double yy = ay > 0 ? ym / ay : (ym == 0 ? 0.0 : 1e300);
+    return (xm / ax) * (xm / ax) + yy * yy - 1.0;
+  };
+  double t = 1.0;
+  if (g(1.0) < 0) {
+    double lo = 0, hi = 1;
+    if (g(0.0) > 0) {
+      for (int it = 0; it < 60; ++it) {
+        double mid = 0.5 * (lo + hi);
+        (g(mid) > 0 ? lo : hi) = mid;
+      }
+      t = 0.5 * (lo + hi);
+    } else {
+      t = 0.0;
+    }
+  }
+  const double cx = xm / (k + t * q);
+  const double sy = t > 0 ? ym / (t * mb) : 0.0;
+  double cxc = std::clamp(cx, -1.0, 1.0);
+  double theta = t > 0 ? std::atan2(sy, cx) : std::acos(cxc);
+  double u = (M_PI - theta) / (2.0 * M_PI);
+  u -= std::floor(u);
+  return {u, t};
 }
 
 }  // namespace anatex

@@ -54,6 +54,9 @@ std::string cacheKey(const Scene& scene, std::size_t s, std::uint64_t seed, doub
   k["synth"] = {scene.exemplarSize, scene.levels};
   k["grid"] = {scene.marginMm, S.isLabel() ? S.labelSpacingMm : spacing};
   k["exports"] = {scene.exports.frames, scene.exports.transition, scene.exports.streamlines};
+  // only when set, so the keys of earlier runs stay valid: a strict run must not take a
+  // cached result that a lenient run made from an illegal m-rep
+  if (!S.isLabel() && scene.strictFor(S)) k["strict"] = true;
   return checksum(k.dump());
 }
 

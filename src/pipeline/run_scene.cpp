@@ -98,6 +98,7 @@ ModelCoordinates coordinates(Run& run, const SceneStructure& S, std::optional<MR
   else co.regions.thresholds.clear();
   co.regionsFromModel = !S.material.regions.has_value();
   co.computeStreamlines = run.scene.exports.streamlines;
+  co.strictLegality = run.scene.strictFor(S);
   if (S.isLabel())
     return run.report.stage(S.name + ": coordinates", [&] {
       const Volume<std::int32_t> labels = readImage<std::int32_t>(S.label);

@@ -305,7 +305,7 @@ Scene parseScene(const json& j, const fs::path& file) {
   s.dir = file.parent_path().empty() ? fs::path(".") : file.parent_path();
   s.source = j;
   if (!j.is_object()) c.bad("(top level)", "expected an object, got " + typeName(j));
-  expectObject(c, j, "", {"ct", "structures", "render", "margin_mm", "spacing_mm", "synth", "seed", "exports"});
+  expectObject(c, j, "", {"ct", "structures", "render", "margin_mm", "spacing_mm", "synth", "seed", "exports", "strict"});
   if (j.contains("ct")) {
     s.ctText = getString(c, j["ct"], "ct");
     if (s.ctText.empty()) c.bad("ct", "empty path");
@@ -320,6 +320,7 @@ Scene parseScene(const json& j, const fs::path& file) {
     if (!(s.spacingMm >= 0.25 && s.spacingMm <= 8)) c.bad("spacing_mm", "must be in [0.25, 8]");
   }
   if (j.contains("seed")) s.seed = c.getUnsigned(j["seed"], "seed");
+  if (j.contains("strict")) s.strict = getBool(c, j["strict"], "strict");
   if (j.contains("exports")) s.exports = parseExports(c, j["exports"]);
   if (j.contains("synth")) {
     const json& sy = j["synth"];
@@ -341,7 +342,7 @@ Scene parseScene(const json& j, const fs::path& file) {
   for (std::size_t i = 0; i < st.size(); ++i) {
     const std::string f = fmt::format("structures[{}]", i);
     const json& e = st[i];
-    expectObject(c, e, f, {"name", "mrep", "label", "value", "spacing_mm", "material"});
+    expectObject(c, e, f, {"name", "mrep", "label", "value", "spacing_mm", "material", "strict"});
     SceneStructure S;
     if (!e.contains("name")) c.bad(f + ".name", "missing");
     S.name = getString(c, e["name"], f + ".name");
@@ -364,6 +365,10 @@ Scene parseScene(const json& j, const fs::path& file) {
         S.labelSpacingMm = getNumber(c, e["spacing_mm"], f + ".spacing_mm");
         if (!(S.labelSpacingMm >= 0.25 && S.labelSpacingMm <= 8)) c.bad(f + ".spacing_mm", "must be in [0.25, 8]");
       }
+    }
+    if (e.contains("strict")) {
+      if (!hasM) c.bad(f + ".strict", "only with \"mrep\" (the legality of an m-rep's spokes)");
+      S.strict = getBool(c, e["strict"], f + ".strict");
     }
     if (hasM && e.contains("spacing_mm")) c.bad(f + ".spacing_mm", "only with \"label\" (m-reps use the scene's spacing_mm)");
     if (!e.contains("material")) c.bad(f + ".material", "missing");

@@ -14,6 +14,7 @@
 #include "anatex/coords/scan_convert.h"
 #include "anatex/coords/streamlines.h"
 #include "anatex/core/mesh.h"
+#include "anatex/medial/legality.h"
 #include "anatex/medial/mrep.h"
 
 namespace anatex {
@@ -26,6 +27,11 @@ struct CoordsOptions {
   bool regionsFromModel = true;  // use the m-rep's RegionHint when it has one
   StreamlineOptions streamlines;
   bool computeStreamlines = true;
+  // An illegal m-rep (medial/legality.h): false (default) logs one warning naming the file
+  // (core/log.h) and converts it anyway, the overlapping voxels resolved by the scan
+  // conversion's smallest-tau rule; true refuses it (`anatex coords --strict`, scene
+  // field "strict": true).
+  bool strictLegality = false;
   void validate() const;
 };
 
@@ -41,10 +47,18 @@ struct ModelCoordinates {
 
 // From an m-rep on `grid`. `target` (optional, on `grid`): the voxels that must get
 // coordinates (e.g. the structure's label). Throws anatex::Error (naming `source`) when
-// the model is illegal (medial/legality.h) or does not meet the grid.
+// the model does not meet the grid, and when it is illegal (medial/legality.h) under
+// options.strictLegality: "SOURCE: illegal m-rep: <LegalityReport::summary()>". Otherwise
+// an illegal model is a warning (core/log.h) and converts. figures["legality"] holds
+// legalityJson() of the check either way.
 ModelCoordinates coordinatesFromMRep(const MRep& model, const std::string& source, const Grid& grid,
                                      const MaskVolume* target, const CoordsOptions& options = {},
                                      const Progress& progress = {});
+
+// The legality check's figures for a report: {"legal", "summary", "failures",
+// "triangles_checked", "triangles_degenerate", and "first": {"what", "u", "v", "tau", "side"}
+// (the first failing place) when it failed}.
+nlohmann::json legalityJson(const LegalityReport& report);
 
 // From a binary label map (coords/label_coords.h).
 ModelCoordinates coordinatesFromLabel(const MaskVolume& mask, const CoordsOptions& options = {},

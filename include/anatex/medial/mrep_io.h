@@ -24,6 +24,12 @@ nlohmann::json toMRepJson(const MRep& m);
 void writeMRepJson(const std::filesystem::path& path, const MRep& m);
 
 MRep parseSRepJson(const nlohmann::json& j, const std::string& source);
+// SlicerSALT's layout (docs/formats.md): "EllipticalSRep" (CrestPoints = rows, Steps =
+// cols - 1) for the elliptical topology, "RectangularGridSRep" (Rows, Cols) for a quad grid;
+// Up = side 0, Down = side 1, Direction = r U, every value tagged `coordinateSystem`
+// ("LPS" as held, or "RAS": x and y negated). Throws anatex::Error for another tag.
+nlohmann::json toSRepJson(const MRep& m, const std::string& coordinateSystem = "LPS");
+void writeSRepJson(const std::filesystem::path& path, const MRep& m, const std::string& coordinateSystem = "LPS");
 MRep parseM3d(const std::string& text, const std::string& source);
 
 }  // namespace anatex

@@ -45,4 +45,24 @@ Vec2 ellipsoidMedialPoint(const EllipsoidAxes& e, double u, double v);
 // along y); border atoms lie on the rim and carry the in-plane crest spoke.
 MRep ellipsoidMRep(const EllipsoidAxes& e, int rows = 17, int cols = 17);
 
+// The same analytic s-rep in SlicerSALT's elliptical layout (medial-coordinates.md 2.2 and
+// 6, "SlicerSALT's generator" step 2, without its 0.9 ellipse scale and 10 % crest shift):
+// `lines` lines (rows, wrapping) x (steps + 1) atoms. Line i sits at
+// theta_i = pi - 2 pi i / lines; its spine point (step 0) is (k cos theta_i, 0) with
+// k = (ma^2 - mb^2) / ma, and its steps are equally spaced from there to the rim point
+// (ma cos theta_i, mb sin theta_i). Lines i and lines - i therefore share their spine
+// points: the sheet folds at the spine, the segment |x| <= k, y = 0. Spokes are the analytic
+// ones (ellipsoidSpoke); the last step carries the in-plane crest spoke based at the atom.
+// Positions in the ellipsoid's own frame (mm, centred at the origin). Throws anatex::Error
+// for lines < 3 or steps < 1 (and unless a >= b > c > 0).
+MRep ellipsoidEllipticalSRep(const EllipsoidAxes& e, int lines = 24, int steps = 4);
+
+// The analytic (u, v) of medial point (xm, ym) in that layout: the step fraction
+// v = t in [0, 1] solves (xm / (k + t mb^2/ma))^2 + (ym / (t mb))^2 = 1 (the level curves of
+// v are the ellipses through the steps; bisection, the left side falls with t), and
+// u = (pi - theta) / (2 pi) mod 1 = line / lines with theta the angle on that ellipse.
+// On the spine (v = 0) u is ambiguous (lines i and lines - i); the side y >= 0 is returned.
+// Points beyond the medial ellipse give v = 1.
+Vec2 ellipsoidEllipticalUV(const EllipsoidAxes& e, double xm, double ym);
+
 }  // namespace anatex

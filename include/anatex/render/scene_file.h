@@ -74,6 +74,9 @@ struct SceneStructure {
   // `mrep`, which then names the m-rep's export (NAME/model.mrep.json, relative to the
   // output folder).
   std::optional<MRep> model;
+  // "strict" (m-rep only): refuse the m-rep when its spokes are illegal (medial/legality.h)
+  // instead of warning and converting it; unset: the scene's "strict".
+  std::optional<bool> strict;
   bool isLabel() const { return !label.empty(); }
 };
 
@@ -120,6 +123,7 @@ struct Scene {
   int levels = 3;                          // "synth": {"levels"}
   std::optional<std::uint64_t> seed;       // "seed" (overrides --seed)
   SceneExports exports;                    // "exports"
+  bool strict = false;                     // "strict": every m-rep structure's default (SceneStructure::strict)
   nlohmann::json source;                   // the JSON as read
   // A built-in scene's CT in memory: used instead of reading `ct`, which then names the
   // CT's export (ct.nii.gz, relative to the output folder).
@@ -134,6 +138,8 @@ struct Scene {
   void validate() const;
   // The structure called `name`, or nullptr.
   const SceneStructure* find(const std::string& name) const;
+  // Whether structure S refuses an illegal m-rep: its own "strict", else the scene's.
+  bool strictFor(const SceneStructure& S) const { return S.strict.value_or(strict); }
 };
 
 // Checks the JSON's shape and types; resolves paths against file's folder.
