@@ -1,4 +1,4 @@
-// anatex coords (--mrep FILE | --label FILE --value N) [--reference IMAGE | --spacing MM] --out DIR
+// anatex coords (--mrep FILE [--strict] | --label FILE --value N) [--reference IMAGE | --spacing MM] --out DIR
 #include <memory>
 
 #include "anatex/coords/label_coords.h"

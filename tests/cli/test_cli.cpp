@@ -24,9 +24,12 @@
 #include "anatex/io/image_io.h"
 #include "anatex/io/report.h"
 #include "anatex/io/png_io.h"
+#include "anatex/medial/legality.h"
 #include "anatex/medial/mrep_io.h"
+#include "anatex/phantom/ellipsoid.h"
 #include "anatex/synth/exemplars.h"
 #include "anatex/synth/synth.h"
+#include "srep_fixtures.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -512,6 +515,71 @@ TEST_F(Cli, OutUnderARegularFileFailsCleanly) {
     expectCleanFailure(q, {"--out", bad}, {});
   }
   EXPECT_EQ(readText(dir_ / "plain"), "not a folder");
+}
+
+// Issue 20: the user's SlicerSALT s-rep (the analytic ellipsoid 40 x 25 x 15 mm in
+// SlicerSALT's elliptical layout, 24 lines x 4 steps, lines sharing spine points in pairs)
+// converts from RAS and LPS values, with tau of the analytic inverse.
+TEST_F(Cli, CoordsOfAnEllipticalSRepInRasAndLps) {
+  const anatex::EllipsoidAxes ax{40, 25, 15};
+  for (const std::string cs : {"RAS", "LPS"}) {
+    const std::string file = "user-" + cs + ".srep.json";
+    anatex::writeSRepJson(dir_ / file, testutil::heldInLps(testutil::userEllipticalSRep(), cs), cs);
+    const std::string out = "out-" + cs;
+    const Result r = anatex({"coords", "--mrep", file, "--spacing", "1", "--out", out, "--no-streamlines"});
+    ASSERT_EQ(r.rc, 0) << r.describe();
+    EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.describe();
+    const json rep = readReport(dir_ / out / "report.json");
+    EXPECT_TRUE(rep["figures"]["legality"]["legal"].get<bool>()) << rep["figures"]["legality"].dump();
+    EXPECT_EQ(rep["figures"]["legality"]["failures"].get<std::size_t>(), 0u);
+    EXPECT_FALSE(rep["parameters"]["strict"].get<bool>());
+    const auto x2u = anatex::readImage<anatex::Vec3f>(dir_ / out / "x2u.nii.gz");
+    const auto mask = anatex::readImage<std::uint8_t>(dir_ / out / "mask.nii.gz");
+    std::vector<double> err;
+    std::size_t missing = 0;
+    for (std::size_t n = 0; n < x2u.size(); ++n) {
+      auto [i, j, k] = x2u.grid.unlinear(n);
+      const anatex::Vec3 x = x2u.grid.indexToWorld(i, j, k);
+      if (x[0] * x[0] / 1600 + x[1] * x[1] / 625 + x[2] * x[2] / 225 > 0.97) continue;
+      if (!mask[n]) {
+        ++missing;
+        continue;
+      }
+      err.push_back(std::abs(x2u[n][2] - anatex::ellipsoidInverse(ax, x).tau));
+    }
+    const double med = testutil::quantile(err, 0.5);
+    std::printf("%s: %zu voxels inside, tau error median %.4f\n", cs.c_str(), err.size(), med);
+    EXPECT_EQ(missing, 0u) << cs;
+    EXPECT_GT(err.size(), 50000u) << cs;
+    EXPECT_LE(med, 0.01) << cs;
+  }
+}
+
+// An s-rep whose spokes cross (two tilted spokes): a warning naming the file and the
+// figures in the report, conversion goes on; --strict refuses it with the one-line error.
+TEST_F(Cli, CoordsWarnsOfAnIllegalSRepAndStrictRefusesIt) {
+  anatex::writeSRepJson(dir_ / "crossed.srep.json", testutil::heldInLps(testutil::crossedEllipticalSRep(), "RAS"), "RAS");
+  const anatex::LegalityReport lr = anatex::checkLegality(anatex::readMRep(dir_ / "crossed.srep.json"));
+  ASSERT_FALSE(lr.legal);
+  Result r = anatex({"coords", "--mrep", "crossed.srep.json", "--spacing", "2", "--out", "lenient", "--quiet",
+                     "--no-streamlines"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  EXPECT_EQ(lines(r.err), std::vector<std::string>{"anatex: warning: crossed.srep.json: illegal m-rep: " +
+                                                   lr.summary() +
+                                                   "; converted anyway (overlapping voxels take the smallest tau)"})
+      << r.describe();
+  const json rep = readReport(dir_ / "lenient" / "report.json");
+  const json& L = rep["figures"]["legality"];
+  EXPECT_FALSE(L["legal"].get<bool>());
+  EXPECT_EQ(L["failures"].get<std::size_t>(), lr.failures);
+  EXPECT_EQ(L["triangles_checked"].get<std::size_t>(), lr.trianglesChecked);
+  EXPECT_EQ(L["first"]["what"].get<std::string>(), "spokes cross");
+  EXPECT_GT(rep["figures"]["voxels_with_coordinates"].get<std::size_t>(), 5000u);
+  EXPECT_TRUE(fs::exists(dir_ / "lenient" / "x2u.nii.gz"));
+
+  const fs::path out = preparedOut();
+  r = anatex({"coords", "--mrep", "crossed.srep.json", "--spacing", "2", "--out", "out", "--strict"});
+  expectCleanFailure(r, {"anatex: error: crossed.srep.json: illegal m-rep: " + lr.summary()}, out);
 }
 
 TEST_F(Cli, CoordsWithoutAnInputNamesTheFlags) {

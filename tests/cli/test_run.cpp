@@ -22,10 +22,12 @@
 #include "anatex/io/image_io.h"
 #include "anatex/io/png_io.h"
 #include "anatex/io/report.h"
+#include "anatex/medial/legality.h"
 #include "anatex/medial/mrep_io.h"
 #include "anatex/phantom/phantoms.h"
 #include "anatex/render/scene_file.h"
 #include "anatex/synth/exemplars.h"
+#include "srep_fixtures.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -373,6 +375,56 @@ TEST_F(RunScene, UnwritableOutIsRefusedBeforeAnyWork) {
   EXPECT_EQ(r.rc, 1) << r.describe();
   EXPECT_NE(r.err.find("afile/out"), std::string::npos) << r.err;
   EXPECT_EQ(slurp(dir_ / "afile"), "x");
+}
+
+// Issue 20: "strict": true (scene-wide or per structure) refuses an illegal m-rep with the
+// coords error naming the file; without it the structure converts with one warning line.
+TEST_F(RunScene, StrictRefusesAnIllegalMRepOtherwiseItWarns) {
+  makeData();
+  anatex::writeSRepJson(dir_ / "data" / "crossed.srep.json",
+                        testutil::heldInLps(testutil::crossedEllipticalSRep(), "RAS"), "RAS");
+  const std::string summary = anatex::checkLegality(anatex::readMRep(dir_ / "data" / "crossed.srep.json")).summary();
+  json s = goodScene();
+  s["structures"] = json::array({{{"name", "srep"},
+                                  {"mrep", "data/crossed.srep.json"},
+                                  {"material", {{"exemplar", "generated:stripes"}, {"orient", "none"}}}}});
+  s["render"] = {{"size", {64, 64}}, {"cuts", json::array()}, {"cutaway", false}};
+  s["strict"] = true;
+  expectRefused(s, {"data/crossed.srep.json: illegal m-rep: " + summary});
+  json t = s;
+  t.erase("strict");
+  t["structures"][0]["strict"] = true;
+  expectRefused(t, {"data/crossed.srep.json: illegal m-rep: " + summary});
+  // the structure's own "strict": false wins over the scene's
+  json u = s;
+  u["structures"][0]["strict"] = false;
+  writeScene(u);
+  const RunResult r = anatex({"run", "scene.json", "--out", "lenient", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  EXPECT_EQ(r.err, "anatex: warning: data/crossed.srep.json: illegal m-rep: " + summary +
+                       "; converted anyway (overlapping voxels take the smallest tau)\n");
+  const json rep = anatex::readJson(dir_ / "lenient" / "report.json");
+  const std::string dump = rep.dump();
+  EXPECT_NE(dump.find("\"triangles_checked\""), std::string::npos) << "legality figures in the report";
+  EXPECT_TRUE(fs::exists(dir_ / "lenient" / "srep" / "x2u.nii.gz"));
+}
+
+TEST(SceneFile, StrictIsABooleanForMRepStructures) {
+  const json j = json::parse(R"({"strict": true, "structures": [
+      {"name": "a", "mrep": "a.srep.json", "material": {"exemplar": "x.png"}},
+      {"name": "b", "mrep": "b.srep.json", "strict": false, "material": {"exemplar": "x.png"}}]})");
+  const anatex::Scene s = anatex::parseScene(j, "/d/scene.json");
+  EXPECT_TRUE(s.strict);
+  EXPECT_TRUE(s.strictFor(s.structures[0]));
+  EXPECT_FALSE(s.strictFor(s.structures[1]));
+  const json d = json::parse(R"({"structures": [{"name": "a", "mrep": "a.m3d", "material": {"exemplar": "x.png"}}]})");
+  EXPECT_FALSE(anatex::parseScene(d, "/d/scene.json").strictFor(anatex::parseScene(d, "/d/scene.json").structures[0]));
+  json bad = j;
+  bad["strict"] = "yes";
+  testutil::expectError([&] { anatex::parseScene(bad, "scene.json"); }, "scene.json: strict");
+  json label = json::parse(R"({"structures": [{"name": "a", "label": "l.nii.gz", "value": 1, "strict": true,
+                                               "material": {"exemplar": "x.png"}}]})");
+  testutil::expectError([&] { anatex::parseScene(label, "scene.json"); }, "scene.json: structures[0].strict: only with");
 }
 
 TEST(SceneFile, DefaultsAndResolvedPaths) {
