@@ -148,6 +148,27 @@ class Cli : public ::testing::Test {
     }
   }
 
+  // An illegal m-rep (issue 20): without --strict, exit 0, one warning line naming the
+  // file and every needle, the legality figures in the report; with --strict, the clean
+  // one-line failure naming them, --out untouched.
+  void expectWarnsThenStrictRefuses(const std::string& file, const std::vector<std::string>& needles) {
+    const Result w = anatex({"coords", "--mrep", file, "--out", "lenient", "--spacing", "2", "--quiet",
+                             "--no-streamlines"});
+    ASSERT_EQ(w.rc, 0) << w.describe();
+    const auto ls = lines(w.err);
+    ASSERT_EQ(ls.size(), 1u) << w.describe();
+    EXPECT_EQ(ls[0].rfind("anatex: warning: " + file + ": illegal m-rep: ", 0), 0u) << w.describe();
+    for (const auto& n : needles) EXPECT_NE(ls[0].find(n), std::string::npos) << "does not name " << n << "\n" << w.describe();
+    const json rep = anatex::readJson(dir_ / "lenient" / "report.json");
+    EXPECT_FALSE(rep["figures"]["legality"]["legal"].get<bool>());
+    EXPECT_GT(rep["figures"]["legality"]["failures"].get<std::size_t>(), 0u);
+    EXPECT_TRUE(fs::exists(dir_ / "lenient" / "x2u.nii.gz"));
+    const fs::path out = preparedOut();
+    std::vector<std::string> names = needles;
+    names.push_back(file + ": illegal m-rep: ");
+    expectCleanFailure(anatex({"coords", "--mrep", file, "--out", "out", "--spacing", "2", "--strict"}), names, out);
+  }
+
   fs::path dir_;
 };
 
@@ -412,29 +433,25 @@ bool interior(const json& a, int rows, int cols) {
   return r > 0 && c > 0 && r < rows - 1 && c < cols - 1;
 }
 
-TEST_F(Cli, MRepWithASpokeThroughTheSheetFailsCleanly) {
+TEST_F(Cli, MRepWithASpokeThroughTheSheetWarnsAndStrictRefusesIt) {
   const fs::path p = phantom("ellipsoid", "p");
   // The centre atom's side-0 spoke turned round to point into side 1.
   editedMRep(p / "model.mrep.json", dir_ / "flipped.mrep.json", [](json& a, int rows, int cols) {
     if (a["row"] == rows / 2 && a["col"] == cols / 2) a["spokes"][0]["U"] = a["spokes"][1]["U"];
   });
-  const fs::path out = preparedOut();
-  const Result r = anatex({"coords", "--mrep", "flipped.mrep.json", "--out", "out", "--spacing", "2"});
-  expectCleanFailure(r, {"flipped.mrep.json", "illegal"}, out);
+  expectWarnsThenStrictRefuses("flipped.mrep.json", {"illegal"});
 }
 
-TEST_F(Cli, MRepWithASpokeAlongTheSheetFailsCleanly) {
+TEST_F(Cli, MRepWithASpokeAlongTheSheetWarnsAndStrictRefusesIt) {
   const fs::path p = phantom("ellipsoid", "p");
   // The ellipsoid's medial sheet is the z = 0 plane; point one interior spoke along +x.
   editedMRep(p / "model.mrep.json", dir_ / "along.mrep.json", [](json& a, int rows, int cols) {
     if (a["row"] == rows / 2 && a["col"] == cols / 2) a["spokes"][0]["U"] = json::array({1.0, 0.0, 0.0});
   });
-  const fs::path out = preparedOut();
-  const Result r = anatex({"coords", "--mrep", "along.mrep.json", "--out", "out", "--spacing", "2"});
-  expectCleanFailure(r, {"along.mrep.json", "illegal"}, out);
+  expectWarnsThenStrictRefuses("along.mrep.json", {"illegal"});
 }
 
-TEST_F(Cli, MRepWhoseNeighbouringSpokesCrossFailsCleanly) {
+TEST_F(Cli, MRepWhoseNeighbouringSpokesCrossWarnsAndStrictRefusesIt) {
   const fs::path p = phantom("ellipsoid", "p");
   // Every other row of interior atoms: spokes 4x longer and tilted 50 degrees along x,
   // so the long spokes run over their short neighbours.
@@ -445,9 +462,7 @@ TEST_F(Cli, MRepWhoseNeighbouringSpokesCrossFailsCleanly) {
     a["spokes"][1]["U"] = json::array({std::sin(t), 0.0, -std::cos(t)});
     for (auto& s : a["spokes"]) s["r"] = s["r"].get<double>() * 4;
   });
-  const fs::path out = preparedOut();
-  const Result r = anatex({"coords", "--mrep", "crossing.mrep.json", "--out", "out", "--spacing", "2"});
-  expectCleanFailure(r, {"crossing.mrep.json", "spokes cross"}, out);
+  expectWarnsThenStrictRefuses("crossing.mrep.json", {"spokes cross"});
 }
 
 TEST_F(Cli, TheUneditedModelIsLegal) {
@@ -619,7 +634,8 @@ TEST_F(Cli, FailedRunLeavesAnEarlierResultInPlace) {
   editedMRep(p / "model.mrep.json", dir_ / "flipped.mrep.json", [](json& a, int rows, int cols) {
     if (a["row"] == rows / 2 && a["col"] == cols / 2) a["spokes"][0]["U"] = a["spokes"][1]["U"];
   });
-  const Result r = anatex({"coords", "--mrep", "flipped.mrep.json", "--out", "out", "--spacing", "2"});
+  // an illegal model under --strict: refused (without it, it converts with a warning)
+  const Result r = anatex({"coords", "--mrep", "flipped.mrep.json", "--out", "out", "--spacing", "2", "--strict"});
   EXPECT_NE(r.rc, 0) << r.describe();
   EXPECT_EQ(listing(dir_ / "out"), before);
   EXPECT_EQ(readText(dir_ / "out" / "x2u.nii.gz"), x2u);
