@@ -15,6 +15,12 @@
 //    recursion);
 //  * spoke directions U0, U1: bilinear slerp, slerp(slerp(U_i,j, U_i+1,j; a),
 //    slerp(U_i,j+1, U_i+1,j+1; a); b), with normalised lerp when the angle is < 1e-6.
+// The spine of SlicerSALT's elliptical s-rep (lines i and L - i share their step-0 atom,
+// medial-coordinates.md 2.2): the grid tangents there are central differences along the
+// wrapped lines, so line L - i's tangent is the negative of line i's and the Hermite curve
+// along the spine is the same from both sides (the same positions, radii and slerped
+// directions); the sheet folds there, u jumping from u to 1 - u across it. Measured on the
+// analytic layout in tests/coords/test_elliptical_srep.cpp (docs/coordinates.md).
 // Crest fold: along the closed loop of crest atoms (MRep::crestLoop), loop parameter
 // w in [0, L) (L loop atoms, periodic) and fold parameter f in [0, 1]: the base runs along
 // the sheet's border (the same Hermite curve as the sheet), the direction sweeps
