@@ -24,9 +24,12 @@
 #include "anatex/io/image_io.h"
 #include "anatex/io/report.h"
 #include "anatex/io/png_io.h"
+#include "anatex/medial/legality.h"
 #include "anatex/medial/mrep_io.h"
+#include "anatex/phantom/ellipsoid.h"
 #include "anatex/synth/exemplars.h"
 #include "anatex/synth/synth.h"
+#include "srep_fixtures.h"
 #include "test_util.h"
 
 namespace fs = std::filesystem;
@@ -143,6 +146,27 @@ class Cli : public ::testing::Test {
       EXPECT_EQ(listing(out), std::set<std::string>{"old.txt"}) << "--out gained files (or a staging folder)";
       EXPECT_EQ(readText(out / "old.txt"), "an older result");
     }
+  }
+
+  // An illegal m-rep (issue 20): without --strict, exit 0, one warning line naming the
+  // file and every needle, the legality figures in the report; with --strict, the clean
+  // one-line failure naming them, --out untouched.
+  void expectWarnsThenStrictRefuses(const std::string& file, const std::vector<std::string>& needles) {
+    const Result w = anatex({"coords", "--mrep", file, "--out", "lenient", "--spacing", "2", "--quiet",
+                             "--no-streamlines"});
+    ASSERT_EQ(w.rc, 0) << w.describe();
+    const auto ls = lines(w.err);
+    ASSERT_EQ(ls.size(), 1u) << w.describe();
+    EXPECT_EQ(ls[0].rfind("anatex: warning: " + file + ": illegal m-rep: ", 0), 0u) << w.describe();
+    for (const auto& n : needles) EXPECT_NE(ls[0].find(n), std::string::npos) << "does not name " << n << "\n" << w.describe();
+    const json rep = anatex::readJson(dir_ / "lenient" / "report.json");
+    EXPECT_FALSE(rep["figures"]["legality"]["legal"].get<bool>());
+    EXPECT_GT(rep["figures"]["legality"]["failures"].get<std::size_t>(), 0u);
+    EXPECT_TRUE(fs::exists(dir_ / "lenient" / "x2u.nii.gz"));
+    const fs::path out = preparedOut();
+    std::vector<std::string> names = needles;
+    names.push_back(file + ": illegal m-rep: ");
+    expectCleanFailure(anatex({"coords", "--mrep", file, "--out", "out", "--spacing", "2", "--strict"}), names, out);
   }
 
   fs::path dir_;
@@ -409,29 +433,25 @@ bool interior(const json& a, int rows, int cols) {
   return r > 0 && c > 0 && r < rows - 1 && c < cols - 1;
 }
 
-TEST_F(Cli, MRepWithASpokeThroughTheSheetFailsCleanly) {
+TEST_F(Cli, MRepWithASpokeThroughTheSheetWarnsAndStrictRefusesIt) {
   const fs::path p = phantom("ellipsoid", "p");
   // The centre atom's side-0 spoke turned round to point into side 1.
   editedMRep(p / "model.mrep.json", dir_ / "flipped.mrep.json", [](json& a, int rows, int cols) {
     if (a["row"] == rows / 2 && a["col"] == cols / 2) a["spokes"][0]["U"] = a["spokes"][1]["U"];
   });
-  const fs::path out = preparedOut();
-  const Result r = anatex({"coords", "--mrep", "flipped.mrep.json", "--out", "out", "--spacing", "2"});
-  expectCleanFailure(r, {"flipped.mrep.json", "illegal"}, out);
+  expectWarnsThenStrictRefuses("flipped.mrep.json", {"illegal"});
 }
 
-TEST_F(Cli, MRepWithASpokeAlongTheSheetFailsCleanly) {
+TEST_F(Cli, MRepWithASpokeAlongTheSheetWarnsAndStrictRefusesIt) {
   const fs::path p = phantom("ellipsoid", "p");
   // The ellipsoid's medial sheet is the z = 0 plane; point one interior spoke along +x.
   editedMRep(p / "model.mrep.json", dir_ / "along.mrep.json", [](json& a, int rows, int cols) {
     if (a["row"] == rows / 2 && a["col"] == cols / 2) a["spokes"][0]["U"] = json::array({1.0, 0.0, 0.0});
   });
-  const fs::path out = preparedOut();
-  const Result r = anatex({"coords", "--mrep", "along.mrep.json", "--out", "out", "--spacing", "2"});
-  expectCleanFailure(r, {"along.mrep.json", "illegal"}, out);
+  expectWarnsThenStrictRefuses("along.mrep.json", {"illegal"});
 }
 
-TEST_F(Cli, MRepWhoseNeighbouringSpokesCrossFailsCleanly) {
+TEST_F(Cli, MRepWhoseNeighbouringSpokesCrossWarnsAndStrictRefusesIt) {
   const fs::path p = phantom("ellipsoid", "p");
   // Every other row of interior atoms: spokes 4x longer and tilted 50 degrees along x,
   // so the long spokes run over their short neighbours.
@@ -442,9 +462,7 @@ TEST_F(Cli, MRepWhoseNeighbouringSpokesCrossFailsCleanly) {
     a["spokes"][1]["U"] = json::array({std::sin(t), 0.0, -std::cos(t)});
     for (auto& s : a["spokes"]) s["r"] = s["r"].get<double>() * 4;
   });
-  const fs::path out = preparedOut();
-  const Result r = anatex({"coords", "--mrep", "crossing.mrep.json", "--out", "out", "--spacing", "2"});
-  expectCleanFailure(r, {"crossing.mrep.json", "spokes cross"}, out);
+  expectWarnsThenStrictRefuses("crossing.mrep.json", {"spokes cross"});
 }
 
 TEST_F(Cli, TheUneditedModelIsLegal) {
@@ -514,6 +532,71 @@ TEST_F(Cli, OutUnderARegularFileFailsCleanly) {
   EXPECT_EQ(readText(dir_ / "plain"), "not a folder");
 }
 
+// Issue 20: the user's SlicerSALT s-rep (the analytic ellipsoid 40 x 25 x 15 mm in
+// SlicerSALT's elliptical layout, 24 lines x 4 steps, lines sharing spine points in pairs)
+// converts from RAS and LPS values, with tau of the analytic inverse.
+TEST_F(Cli, CoordsOfAnEllipticalSRepInRasAndLps) {
+  const anatex::EllipsoidAxes ax{40, 25, 15};
+  for (const std::string cs : {"RAS", "LPS"}) {
+    const std::string file = "user-" + cs + ".srep.json";
+    anatex::writeSRepJson(dir_ / file, testutil::heldInLps(testutil::userEllipticalSRep(), cs), cs);
+    const std::string out = "out-" + cs;
+    const Result r = anatex({"coords", "--mrep", file, "--spacing", "1", "--out", out, "--no-streamlines"});
+    ASSERT_EQ(r.rc, 0) << r.describe();
+    EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.describe();
+    const json rep = readReport(dir_ / out / "report.json");
+    EXPECT_TRUE(rep["figures"]["legality"]["legal"].get<bool>()) << rep["figures"]["legality"].dump();
+    EXPECT_EQ(rep["figures"]["legality"]["failures"].get<std::size_t>(), 0u);
+    EXPECT_FALSE(rep["parameters"]["strict"].get<bool>());
+    const auto x2u = anatex::readImage<anatex::Vec3f>(dir_ / out / "x2u.nii.gz");
+    const auto mask = anatex::readImage<std::uint8_t>(dir_ / out / "mask.nii.gz");
+    std::vector<double> err;
+    std::size_t missing = 0;
+    for (std::size_t n = 0; n < x2u.size(); ++n) {
+      auto [i, j, k] = x2u.grid.unlinear(n);
+      const anatex::Vec3 x = x2u.grid.indexToWorld(i, j, k);
+      if (x[0] * x[0] / 1600 + x[1] * x[1] / 625 + x[2] * x[2] / 225 > 0.97) continue;
+      if (!mask[n]) {
+        ++missing;
+        continue;
+      }
+      err.push_back(std::abs(x2u[n][2] - anatex::ellipsoidInverse(ax, x).tau));
+    }
+    const double med = testutil::quantile(err, 0.5);
+    std::printf("%s: %zu voxels inside, tau error median %.4f\n", cs.c_str(), err.size(), med);
+    EXPECT_EQ(missing, 0u) << cs;
+    EXPECT_GT(err.size(), 50000u) << cs;
+    EXPECT_LE(med, 0.01) << cs;
+  }
+}
+
+// An s-rep whose spokes cross (two tilted spokes): a warning naming the file and the
+// figures in the report, conversion goes on; --strict refuses it with the one-line error.
+TEST_F(Cli, CoordsWarnsOfAnIllegalSRepAndStrictRefusesIt) {
+  anatex::writeSRepJson(dir_ / "crossed.srep.json", testutil::heldInLps(testutil::crossedEllipticalSRep(), "RAS"), "RAS");
+  const anatex::LegalityReport lr = anatex::checkLegality(anatex::readMRep(dir_ / "crossed.srep.json"));
+  ASSERT_FALSE(lr.legal);
+  Result r = anatex({"coords", "--mrep", "crossed.srep.json", "--spacing", "2", "--out", "lenient", "--quiet",
+                     "--no-streamlines"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  EXPECT_EQ(lines(r.err), std::vector<std::string>{"anatex: warning: crossed.srep.json: illegal m-rep: " +
+                                                   lr.summary() +
+                                                   "; converted anyway (overlapping voxels take the smallest tau)"})
+      << r.describe();
+  const json rep = readReport(dir_ / "lenient" / "report.json");
+  const json& L = rep["figures"]["legality"];
+  EXPECT_FALSE(L["legal"].get<bool>());
+  EXPECT_EQ(L["failures"].get<std::size_t>(), lr.failures);
+  EXPECT_EQ(L["triangles_checked"].get<std::size_t>(), lr.trianglesChecked);
+  EXPECT_EQ(L["first"]["what"].get<std::string>(), "spokes cross");
+  EXPECT_GT(rep["figures"]["voxels_with_coordinates"].get<std::size_t>(), 5000u);
+  EXPECT_TRUE(fs::exists(dir_ / "lenient" / "x2u.nii.gz"));
+
+  const fs::path out = preparedOut();
+  r = anatex({"coords", "--mrep", "crossed.srep.json", "--spacing", "2", "--out", "out", "--strict"});
+  expectCleanFailure(r, {"anatex: error: crossed.srep.json: illegal m-rep: " + lr.summary()}, out);
+}
+
 TEST_F(Cli, CoordsWithoutAnInputNamesTheFlags) {
   const fs::path out = preparedOut();
   expectCleanFailure(anatex({"coords", "--out", "out"}), {"--mrep", "--label"}, out);
@@ -551,7 +634,8 @@ TEST_F(Cli, FailedRunLeavesAnEarlierResultInPlace) {
   editedMRep(p / "model.mrep.json", dir_ / "flipped.mrep.json", [](json& a, int rows, int cols) {
     if (a["row"] == rows / 2 && a["col"] == cols / 2) a["spokes"][0]["U"] = a["spokes"][1]["U"];
   });
-  const Result r = anatex({"coords", "--mrep", "flipped.mrep.json", "--out", "out", "--spacing", "2"});
+  // an illegal model under --strict: refused (without it, it converts with a warning)
+  const Result r = anatex({"coords", "--mrep", "flipped.mrep.json", "--out", "out", "--spacing", "2", "--strict"});
   EXPECT_NE(r.rc, 0) << r.describe();
   EXPECT_EQ(listing(dir_ / "out"), before);
   EXPECT_EQ(readText(dir_ / "out" / "x2u.nii.gz"), x2u);
