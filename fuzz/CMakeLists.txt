@@ -25,7 +25,7 @@ set_source_files_properties(${CMAKE_SOURCE_DIR}/src/io/image_io_itk.cpp PROPERTI
                             COMPILE_OPTIONS "-include;${CMAKE_CURRENT_SOURCE_DIR}/itk_clang.h")
 target_include_directories(anatex_fuzz_parsers PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(anatex_fuzz_parsers PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
-                      fmt::fmt ZLIB::ZLIB PRIVATE nanoflann::nanoflann PkgConfig::STB ${ITK_LIBRARIES})
+                      fmt::fmt ZLIB::ZLIB PRIVATE spdlog::spdlog nanoflann::nanoflann PkgConfig::STB ${ITK_LIBRARIES})
 target_compile_options(anatex_fuzz_parsers PUBLIC -fsanitize=${FUZZ_SANITIZERS} -fno-sanitize-recover=all
                        -fno-omit-frame-pointer PRIVATE -fsanitize=fuzzer-no-link)
 target_compile_definitions(anatex_fuzz_parsers PUBLIC ANATEX_VERSION="${PROJECT_VERSION}")

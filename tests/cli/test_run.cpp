@@ -529,6 +529,8 @@ TEST_F(Interrupt, SigtermDuringTheCoordinatesRemovesTheOutFolderItCreated) {
   EXPECT_LT(o.seconds, 3.0) << "stopped " << o.seconds << " s after the signal";
   std::cout << "SIGTERM during the coordinates: stopped in " << o.seconds << " s\n";
   EXPECT_FALSE(fs::exists(dir_ / "new-out"));
+}
+
 // Issue 20: "strict": true (scene-wide or per structure) refuses an illegal m-rep with the
 // coords error naming the file; without it the structure converts with one warning line.
 TEST_F(RunScene, StrictRefusesAnIllegalMRepOtherwiseItWarns) {
