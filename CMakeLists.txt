@@ -23,6 +23,11 @@ option(ANATEX_FUZZ "Build only the libFuzzer targets (fuzz/); needs clang" OFF)
 if(ANATEX_SANITIZE)
   add_compile_options(-fsanitize=${ANATEX_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer -g1)
   add_link_options(-fsanitize=${ANATEX_SANITIZE})
+  # ITK's own template itk::ConstNeighborhoodIterator (instantiated by the distance maps)
+  # offsets a null pointer at its boundary; UBSan's pointer-overflow check is off in that
+  # one ITK unit only (docs/hardening.md, Sanitizers).
+  set_source_files_properties(${CMAKE_SOURCE_DIR}/src/coords/distance_map_itk.cpp
+                              PROPERTIES COMPILE_OPTIONS "-fno-sanitize=pointer-overflow")
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

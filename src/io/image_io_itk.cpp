@@ -243,6 +243,10 @@ ImageInfo readImageInfo(const fs::path& path) {
     fail("{}: cannot read image header: {}", file, oneLine(e.GetDescription()));
   }
   if (io->GetNumberOfDimensions() > 3) fail("{}: {}-D image, expected 3-D", file, io->GetNumberOfDimensions());
+  // ITK reads an unknown voxel type (a MetaImage ElementType it does not know) without
+  // complaint and throws later, from GetImageSizeInBytes (found by the mha fuzzer)
+  if (io->GetComponentType() == itk::IOComponentEnum::UNKNOWNCOMPONENTTYPE)
+    fail("{}: unknown voxel type in the header (e.g. ElementType, datatype or type)", file);
   ImageInfo info;
   info.components = static_cast<int>(io->GetNumberOfComponents());
   info.componentType = itk::ImageIOBase::GetComponentTypeAsString(io->GetComponentType());
@@ -259,7 +263,11 @@ ImageInfo readImageInfo(const fs::path& path) {
     }
   }
   info.grid = g;
-  info.dataBytes = static_cast<long long>(io->GetImageSizeInBytes());
+  try {
+    info.dataBytes = static_cast<long long>(io->GetImageSizeInBytes());
+  } catch (const itk::ExceptionObject& e) {
+    fail("{}: cannot read image header: {}", file, oneLine(e.GetDescription()));
+  }
   return info;
 }
 

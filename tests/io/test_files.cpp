@@ -265,6 +265,27 @@ TEST_F(Files, OutputDirExceptionBeforeCommitLeavesTheFolderAsItWas) {
   EXPECT_EQ(readText(out / "a.txt"), "old a");
 }
 
+// What the signal watchdog does (apps/anatex/signals.cpp) before it ends the process:
+// every live OutputDir's staging folder goes, a folder one of them created goes, and the
+// files already in a folder stay. A committed OutputDir is not touched.
+TEST_F(Files, OutputDirAbandonAllLeavesEveryFolderAsItWas) {
+  const fs::path old = dir_ / "old", fresh = dir_ / "fresh", done = dir_ / "done";
+  fs::create_directories(old);
+  writeText(old / "a.txt", "old a");
+  const auto before = listing(old);
+  OutputDir a(old), b(fresh), c(done);
+  writeText(a.path("a.txt"), "half-written new a");
+  writeText(a.path("sub/b.txt"), "new b");
+  writeText(b.path("c.txt"), "new c");
+  writeText(c.path("d.txt"), "committed d");
+  c.commit();
+  OutputDir::abandonAll();
+  EXPECT_EQ(listing(old), before) << "new or staging files left behind";
+  EXPECT_EQ(readText(old / "a.txt"), "old a");
+  EXPECT_FALSE(fs::exists(fresh)) << "the folder OutputDir b created is still there";
+  EXPECT_EQ(readText(done / "d.txt"), "committed d");
+}
+
 TEST_F(Files, OutputDirThatIsAFileOrUnderAFileFailsNamingIt) {
   writeText(dir_ / "plain", "I am a file");
   std::string msg = expectError([&] { OutputDir o(dir_ / "plain"); }, (dir_ / "plain").string());

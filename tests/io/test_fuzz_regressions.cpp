@@ -15,6 +15,17 @@ using namespace anatex;
 
 TEST(FuzzRegressions, IoInputsAreRefusedCleanly) {
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "nifti"), 1);
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "mha"), 1);
+}
+
+// A MetaImage whose ElementType is bytes ITK does not know: ITK's header reader accepts it
+// and GetImageSizeInBytes threw itk::ExceptionObject past readImageInfo ("terminate
+// called" in the mha fuzzer after 230 executions).
+TEST(FuzzRegressions, MhaUnknownElementTypeIsRefusedNamingTheFile) {
+  anatex::fuzz::Harness harness("mha");
+  EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "mha", "unknown-element-type.mha")));
+  const fs::path p = harness.dir() / "image.mha";  // what the harness wrote
+  testutil::expectError([&] { readImageInfo(p); }, p.string() + ": unknown voxel type");
 }
 
 // A NIfTI-1 header whose vox_offset (a float) is -2.4e30: converting it to a byte count
