@@ -15,6 +15,7 @@
 #include "anatex/io/image_io.h"
 #include "anatex/medial/interpolate.h"
 #include "anatex/medial/mrep_io.h"
+#include "anatex/render/boundary.h"
 #include "anatex/render/cut.h"
 #include "anatex/synth/guided.h"
 
@@ -76,6 +77,7 @@ MemoryEstimate estimateMemory(const Scene& scene, double spacingMm) {
   else if (!scene.ct.empty()) ctBytes = 2.0 * voxels(readImageInfo(scene.ct).grid);
   const double base = kBaseBytes + ctBytes;
   double held = 0;  // what the finished structures keep for the rendering
+  double fieldsHeld = 0;  // their boundary fields, built before the cuts (the transient peak of one, 40 B per voxel, is below its synthesis's)
   double largestCut = 0, largestCutPixel = 0;
   std::string largestCutWhat;
   for (std::size_t s = 0; s < scene.structures.size(); ++s) {
@@ -108,6 +110,7 @@ MemoryEstimate estimateMemory(const Scene& scene, double spacingMm) {
     e.bytes = base + held + e.scaledBytes;
     est.stages.push_back(e);
     held += coordinatesHeldBytes(g) + 3.0 * n;  // + the RGB texture
+    fieldsHeld += 4.0 * n;                          // its boundary field for the renders (render/boundary.h)
     // its cuts: at most the grid's two largest sides + the cut margin, at the cut's pixel size
     std::array<double, 3> ext{};
     for (int a = 0; a < 3; ++a) ext[a] = g.size[a] * g.spacing[a];
@@ -130,7 +133,7 @@ MemoryEstimate estimateMemory(const Scene& scene, double spacingMm) {
     e.knobValue = largestCutPixel;
     e.what = largestCutWhat;
     e.scaledBytes = cutPeakBytes(largestCut);
-    e.bytes = base + held + e.scaledBytes;
+    e.bytes = base + held + fieldsHeld + e.scaledBytes;
     est.stages.push_back(e);
   }
   if (scene.render.cutaway) {
@@ -141,7 +144,7 @@ MemoryEstimate estimateMemory(const Scene& scene, double spacingMm) {
     e.knobValue = std::max(scene.render.width, scene.render.height);
     e.what = fmt::format("{} x {} px", scene.render.width, scene.render.height);
     e.scaledBytes = cutawayPeakBytes(double(scene.render.width) * scene.render.height);
-    e.bytes = base + held + e.scaledBytes;
+    e.bytes = base + held + fieldsHeld + e.scaledBytes;
     est.stages.push_back(e);
   }
   return est;

@@ -18,6 +18,7 @@
 #include "anatex/pipeline/figures.h"
 #include "anatex/pipeline/material.h"
 #include "anatex/pipeline/memory.h"
+#include "anatex/render/boundary.h"
 #include "anatex/render/cut.h"
 #include "anatex/render/raycast.h"
 #include "anatex/render/slices.h"
@@ -325,7 +326,13 @@ void runScene(const Scene& scene, const RunOptions& options, Report& report, Out
 
   RenderScene rs;
   rs.ct = run.ct;
-  for (const auto& R : done) rs.structures.push_back({R->spec->name, &R->texture, &R->mask()});
+  // Each structure's sub-voxel boundary (render/boundary.h), once for all its cuts and the cutaway.
+  std::vector<Volume<float>> boundaries(done.size());
+  report.stage("boundaries", [&] {
+    for (std::size_t s = 0; s < done.size(); ++s) boundaries[s] = smoothBoundary(done[s]->mask());
+  });
+  for (std::size_t s = 0; s < done.size(); ++s)
+    rs.structures.push_back({done[s]->spec->name, &done[s]->texture, &done[s]->mask(), &boundaries[s]});
   run.log("cuts");
   report.stage("cuts", [&] { renderCuts(run, rs, done); });
   if (scene.render.cutaway) {

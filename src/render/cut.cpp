@@ -5,6 +5,7 @@
 
 #include "anatex/core/error.h"
 #include "anatex/core/parallel.h"
+#include "anatex/render/boundary.h"
 #include "anatex/render/sampling.h"
 
 namespace anatex {
@@ -81,6 +82,24 @@ Image2D renderCut(const RenderScene& scene, const CutOptions& o, std::vector<int
   structureAtPixel.assign(static_cast<std::size_t>(o.width) * o.height, 0);
   std::vector<render::GridMap> maps;
   for (const auto& s : scene.structures) maps.emplace_back(s.mask->grid);
+  // The boundary fields: the scene's, or built here (render/boundary.h).
+  std::vector<Volume<float>> built;
+  std::vector<const Volume<float>*> fields(scene.structures.size(), nullptr);
+  std::vector<double> outsideValue(scene.structures.size(), 1.0), exactWithin(fields.size(), 1.0);
+  if (o.smooth) {
+    built.reserve(scene.structures.size());
+    for (std::size_t s = 0; s < scene.structures.size(); ++s) {
+      const TexturedStructure& st = scene.structures[s];
+      if (st.boundary) {
+        fields[s] = st.boundary;
+      } else {
+        built.push_back(smoothBoundary(*st.mask));
+        fields[s] = &built.back();
+      }
+      outsideValue[s] = st.mask->grid.spacing.maxCoeff();
+      exactWithin[s] = 0.5 * st.mask->grid.spacing.maxCoeff() + 2 * o.pixelSize;
+    }
+  }
   render::GridMap ctMap = scene.ct ? render::GridMap(scene.ct->grid) : render::GridMap();
   // Rows in blocks so that progress is reported (and may cancel) from this thread.
   const int block = 64;
@@ -99,7 +118,29 @@ Image2D renderCut(const RenderScene& scene, const CutOptions& o, std::vector<int
             rgb[0] = rgb[1] = rgb[2] = gray;
           }
         }
-        for (std::size_t s = 0; s < scene.structures.size(); ++s) {
+        if (o.smooth) {
+          // front to back in coverage: T is the part of the pixel no structure covers yet,
+          // base the weight of what lies below (the uncovered part and, with
+          // textureOpacity < 1, what shows through the first structure that covers)
+          double acc[3] = {0, 0, 0}, T = 1, base = 0;
+          for (std::size_t s = 0; s < scene.structures.size() && T > 1e-6; ++s) {
+            const TexturedStructure& st = scene.structures[s];
+            Vec3 p = maps[s].point(w);
+            if (!render::inDomain(st.mask->grid, p)) continue;  // beyond the grid: outside
+            double phi = render::boundaryValue(*fields[s], p, outsideValue[s], exactWithin[s]);
+            double cov = std::clamp(0.5 - 0.5 * phi / o.pixelSize, 0.0, 1.0);
+            if (cov <= 0) continue;
+            double t[3];
+            render::maskedTextureNear(*st.texture, *st.mask, p, t);
+            for (int c = 0; c < 3; ++c) acc[c] += T * cov * o.textureOpacity * t[c];
+            base += T * cov * (1 - o.textureOpacity);
+            T *= 1 - cov;
+            int& at = structureAtPixel[static_cast<std::size_t>(y) * o.width + x];
+            if (at == 0 && cov >= 0.5) at = static_cast<int>(s) + 1;
+          }
+          for (int c = 0; c < 3; ++c) rgb[c] = acc[c] + (T + base) * rgb[c];
+        }
+        for (std::size_t s = 0; s < scene.structures.size() && !o.smooth; ++s) {
           const TexturedStructure& st = scene.structures[s];
           Vec3 p = maps[s].point(w);
           if (!render::nearestMask(*st.mask, p)) continue;

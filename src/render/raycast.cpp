@@ -8,6 +8,7 @@
 #include "anatex/core/error.h"
 #include "anatex/core/parallel.h"
 #include "anatex/core/system.h"
+#include "anatex/render/boundary.h"
 #include "anatex/render/sampling.h"
 
 namespace anatex {
@@ -304,7 +305,10 @@ struct Prepared {
   Box box;
   double step = 1;
   Lut lut;
-  std::vector<MaskVolume> smooth;  // per structure
+  std::vector<MaskVolume> smooth;  // per structure (smooth = false)
+  std::vector<Volume<float>> built;              // boundary fields built here (smooth = true)
+  std::vector<const Volume<float>*> field;       // per structure (smooth = true)
+  std::vector<double> outside, exactWithin;      // boundaryValue's arguments per structure
   std::vector<render::GridMap> maps;
   render::GridMap ctMap;
   Occupancy occ;
@@ -320,8 +324,20 @@ Prepared prepare(const RenderScene& scene, const CutawayOptions& o) {
   P.step = o.stepSize > 0 ? o.stepSize : minSpacing;
   P.lut = makeLut(o.transfer, P.step);
   if (scene.ct) P.ctMap = render::GridMap(scene.ct->grid);
+  P.built.reserve(scene.structures.size());
   for (const auto& s : scene.structures) {
-    P.smooth.push_back(smoothMask(*s.mask));
+    if (o.smooth) {
+      if (s.boundary) {
+        P.field.push_back(s.boundary);
+      } else {
+        P.built.push_back(smoothBoundary(*s.mask));
+        P.field.push_back(&P.built.back());
+      }
+      P.outside.push_back(s.mask->grid.spacing.maxCoeff());
+      P.exactWithin.push_back(0.5 * s.mask->grid.spacing.maxCoeff());
+    } else {
+      P.smooth.push_back(smoothMask(*s.mask));
+    }
     P.maps.emplace_back(s.mask->grid);
   }
   // Occupancy cells: 8 reference voxels wide, at most 128 per axis.
@@ -361,8 +377,29 @@ Prepared prepare(const RenderScene& scene, const CutawayOptions& o) {
       occ.ctVisible[c] = cmin[c] <= cmax[c] && P.lut.anyVisible(cmin[c], cmax[c]);
   }
   for (std::size_t s = 0; s < scene.structures.size(); ++s) {
-    const MaskVolume& sm = P.smooth[s];
     std::uint32_t bit = 1u << std::min<std::size_t>(s, 31);
+    if (o.smooth) {
+      // a block may hold the surface where the field is within one voxel of 0 or below
+      // (the spline's reach beyond the trilinear footprint)
+      const Volume<float>& f = *P.field[s];
+      const float near = static_cast<float>(P.outside[s]);
+      forBlocks(
+          f.grid, 8,
+          [&](Index3 lo, Index3 hi) {
+            for (int k = std::max(0, lo[2] - 1); k <= std::min(f.grid.size[2] - 1, hi[2] + 1); ++k)
+              for (int j = std::max(0, lo[1] - 1); j <= std::min(f.grid.size[1] - 1, hi[1] + 1); ++j) {
+                const float* row = &f.data[f.grid.linear(0, j, k)];
+                for (int i = std::max(0, lo[0] - 1); i <= std::min(f.grid.size[0] - 1, hi[0] + 1); ++i)
+                  if (row[i] < near) return std::uint8_t{1};
+              }
+            return std::uint8_t{0};
+          },
+          [&](const Box& b, std::uint8_t any) {
+            if (any) occ.forCells(b, [&](std::size_t c) { occ.structureBits[c] |= bit; });
+          });
+      continue;
+    }
+    const MaskVolume& sm = P.smooth[s];
     forBlocks(
         sm.grid, 8,
         [&](Index3 lo, Index3 hi) {
@@ -528,13 +565,13 @@ class Tracer {
           if (first && seg.entryPlane >= 0) {
             // cut face: the segment starts on a clip plane
             Vec3 ip = P_.maps[s].point(p);
-            if (render::nearestMask(*scene_.structures[s].mask, ip)) {
+            if (opt_.smooth ? inside(s, ip) : render::nearestMask(*scene_.structures[s].mask, ip) != 0) {
               shadeHit(s, p, normals_[seg.entryPlane], d, ip, acc, alpha);
               return true;
             }
           }
           Vec3 ip = P_.maps[s].point(p);
-          if (render::trilinearZero(P_.smooth[s], ip) >= kIso) {
+          if (inside(s, ip)) {
             Vec3 hit = p;
             if (!first) hit = refine(s, o, d, prevT, t);
             Vec3 n = surfaceNormal(s, hit, d);
@@ -577,18 +614,33 @@ class Tracer {
     return false;
   }
 
+  // Inside structure s at index point ip: the boundary field <= 0 (smooth), or the
+  // smoothed mask >= 1/2.
+  bool inside(std::size_t s, const Vec3& ip) const {
+    if (opt_.smooth)
+      return render::inDomain(P_.field[s]->grid, ip) &&
+             render::boundaryValue(*P_.field[s], ip, P_.outside[s], P_.exactWithin[s]) <= 0;
+    return render::trilinearZero(P_.smooth[s], ip) >= kIso;
+  }
+
   Vec3 refine(std::size_t s, const Vec3& o, const Vec3& d, double ta, double tb) const {
     for (int it = 0; it < 8; ++it) {
       double tm = 0.5 * (ta + tb);
-      if (render::trilinearZero(P_.smooth[s], P_.maps[s].point(o + tm * d)) >= kIso) tb = tm;
+      if (inside(s, P_.maps[s].point(o + tm * d))) tb = tm;
       else ta = tm;
     }
     return o + tb * d;
   }
 
   Vec3 surfaceNormal(std::size_t s, const Vec3& x, const Vec3& d) const {
-    const MaskVolume& sm = P_.smooth[s];
     Vec3 ip = P_.maps[s].point(x);
+    if (opt_.smooth) {
+      // the outward gradient of the field: index space -> world, grad_w = M^-T grad_i
+      Vec3 gw = P_.maps[s].toIndexM.transpose() * render::boundaryGradient(*P_.field[s], ip, P_.outside[s]);
+      if (gw.norm() < 1e-9) return -d;
+      return gw.normalized();
+    }
+    const MaskVolume& sm = P_.smooth[s];
     Vec3 gi;
     for (int a = 0; a < 3; ++a) {
       Vec3 e = Vec3::Zero();

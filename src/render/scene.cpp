@@ -32,6 +32,9 @@ void RenderScene::validate() const {
     if (!sameGrid(t.texture->grid, t.mask->grid) || t.texture->data.size() != t.mask->data.size())
       fail("scene.structures[{}].texture: grid {} differs from its mask's grid {}", s, t.texture->grid.toString(),
            t.mask->grid.toString());
+    if (t.boundary && (!sameGrid(t.boundary->grid, t.mask->grid) || t.boundary->data.size() != t.mask->data.size()))
+      fail("scene.structures[{}].boundary: grid {} differs from its mask's grid {}", s, t.boundary->grid.toString(),
+           t.mask->grid.toString());
   }
 }
 

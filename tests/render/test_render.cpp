@@ -173,9 +173,10 @@ TEST(Cut, ObliqueCutMatchesTextureAndShowsCtAround) {
         auto e = rampExact(w);
         for (int c = 0; c < 3; ++c) EXPECT_NEAR(im.at(x, y, c), e[c], 1.01);
         ++inside;
-      } else if (((w.array() < 4.5) || (w.array() > 25.5)).any() && (w.array() > -4).all() &&
+      } else if (((w.array() < 3.8) || (w.array() > 26.2)).any() && (w.array() > -4).all() &&
                  (w.array() < 35).all()) {
-        // outside the box but inside the CT grid: the CT's gray
+        // outside the box but inside the CT grid: the CT's gray (beyond the voxel boundary
+        // at 4.75 / 25.25 mm and the smooth outline's anti-aliasing fringe of one pixel)
         for (int c = 0; c < 3; ++c) EXPECT_NEAR(im.at(x, y, c), gray, 1.01);
         EXPECT_EQ(at[y * o.width + x], 0);
         ++ct;

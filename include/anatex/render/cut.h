@@ -10,10 +10,21 @@
 //   right = up x n  (so (right, up, n) is right-handed and right is the viewer's right).
 // Pixel (x, y), row 0 at the top, is the world point
 //   plane.point + (x - (width-1)/2) * pixelSize * right - (y - (height-1)/2) * pixelSize * up.
-// Colour of a pixel: the first structure (list order) whose mask (nearest voxel) is set
-// there draws its texture (mask-weighted trilinear), blended over what lies below with
-// `textureOpacity`; elsewhere the CT (trilinear HU through `window`) in gray; where the
-// point is outside the CT grid and no structure covers it, `background`.
+// Colour of a pixel (smooth = true, the default): every structure covers the pixel by
+//   coverage = clamp(1/2 - phi / (2 pixelSize), 0, 1),
+// phi its boundary field (render/boundary.h: signed distance in mm, negative inside,
+// tricubic B-spline) at the pixel centre: a tent filter of one pixel either side of the
+// sub-voxel outline, so the outline is anti-aliased at any zoom, and the 50 % level of
+// the coverage is the field's zero level (linear between any two neighbouring pixels
+// across it, whatever its direction: the outline can be traced back from the image). Structures are composited front
+// to back in list order (the first one on top), each drawing its texture
+// (mask-weighted trilinear; in the outer half pixel of the fringe, beyond the last inside
+// voxel, the mean of the nearby inside voxels) with opacity coverage * textureOpacity,
+// over the CT (trilinear HU through `window`) in gray, or `background` where the point is
+// outside the CT grid. Beyond its grid's voxel boxes a structure covers nothing.
+// smooth = false (the renderer before issue 19, kept for comparisons): the first
+// structure whose mask (nearest voxel) is set draws its texture, blended with
+// `textureOpacity`; its outline is the voxels' staircase.
 // Output: Image2D, 3 channels (RGB).
 #include <string>
 
@@ -32,6 +43,7 @@ struct CutOptions {
   CtWindow window;            // W 400 L 40 (soft tissue)
   double textureOpacity = 1;  // in [0, 1]: 1 = texture only, 0 = CT only
   RGB8 background{0, 0, 0};
+  bool smooth = true;         // outlines from the boundary field (above); false: the masks' voxels
   // Throws anatex::Error naming the field: "cut.plane.normal", "cut.pixelSize",
   // "cut.width", "cut.height", "cut.up", "cut.window.width", "cut.textureOpacity".
   void validate() const;
@@ -63,8 +75,9 @@ double cutawayPeakBytes(double pixels);
 // Deterministic and thread-count independent.
 Image2D renderCut(const RenderScene& scene, const CutOptions& options, const Progress& progress = {});
 
-// Also returns, per pixel, 1 + the index of the structure drawn there (0: none), for
-// measurements on the structure's pixels (tests, figures).
+// Also returns, per pixel, 1 + the index of the structure drawn there (0: none; smooth:
+// the first structure covering at least half the pixel), for measurements on the
+// structure's pixels (tests, figures).
 Image2D renderCut(const RenderScene& scene, const CutOptions& options, std::vector<int>& structureAtPixel,
                   const Progress& progress = {});
 

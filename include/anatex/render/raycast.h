@@ -22,13 +22,16 @@
 // With `wedge` true, only the intersection of the removed half-spaces is removed
 // instead (a corner/wedge cut out of the scene, as in textbook cutaways). The CT and
 // the structures are clipped alike.
-// Structures: the ray stops at the first point inside a structure: where the smoothed
-// mask (binomial filter [1 4 6 4 1]/16 per axis) reaches 1/2, refined by bisection, or
-// where the ray enters the kept region through a clip plane with the point inside the
-// mask (nearest voxel): the cut face. Colour = texture there (mask-weighted trilinear)
-// times the shade  ambient + diffuse * max(0, n . l), with the light a headlight
-// (l = -forward), n = -gradient of the smoothed mask on the surface and the clip plane's
-// unit normal on a cut face (faces towards the camera). ambient + diffuse = 1 by default,
+// Structures: the ray stops at the first point inside a structure: where its boundary
+// field (render/boundary.h: smooth signed distance, tricubic B-spline; the scene's or
+// built per call) reaches 0, refined by bisection, or where the ray enters the kept
+// region through a clip plane with the point inside (field <= 0): the cut face. Colour =
+// texture there (mask-weighted trilinear) times the shade  ambient + diffuse *
+// max(0, n . l), with the light a headlight (l = -forward), n = the field's gradient
+// (outwards) on the surface and the clip plane's unit normal on a cut face (faces
+// towards the camera). With smooth = false (the renderer before issue 19): the smoothed
+// mask (binomial filter [1 4 6 4 1]/16 per axis) at 1/2 instead, n = -its gradient, and
+// the cut face where the mask's nearest voxel is set. ambient + diffuse = 1 by default,
 // so a cut face perpendicular to the view shows the texture's colour unchanged.
 // CT: emission-absorption, front to back, one sample per `stepSize` mm from the first
 // kept point, colour and opacity from the transfer function of the trilinear HU value,
@@ -91,6 +94,7 @@ struct CutawayOptions {
   double ctFaceOpacity = 0;       // in [0, 1]; 0: the cut faces of the CT are not drawn
   CtWindow ctFaceWindow;          // W 400 L 40
   RGB8 background{250, 250, 250};
+  bool smooth = true;             // surfaces from the boundary fields; false: the smoothed masks
   // Throws anatex::Error naming the field, e.g. "render.camera.azimuth",
   // "render.camera.zoom", "render.clipPlanes[2].normal", "render.transferFunction.points[1].hu",
   // "render.ctFaceOpacity", "render.ctFaceWindow.width".
@@ -114,7 +118,7 @@ void cameraRay(const CameraFrame& frame, int width, int height, double x, double
 
 struct CutawayStats {
   double seconds = 0;
-  double preparationSeconds = 0;  // smoothing masks, occupancy grid
+  double preparationSeconds = 0;  // boundary fields (or smoothed masks), occupancy grid
   std::size_t samples = 0;        // CT/structure sample points evaluated
   std::size_t cellsSkipped = 0;   // empty occupancy cells jumped over
 };

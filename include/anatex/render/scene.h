@@ -8,8 +8,10 @@
 //    and each structure may lie on different grids (sizes, spacings, directions).
 //  * A Plane is a world point and a normal (any non-zero length; normalised on use).
 //  * Sampling: the CT and the textures trilinearly (a texture only from the voxels inside
-//    its own mask, weighted by their trilinear weights, so no outside colour bleeds in),
-//    masks by nearest voxel. Outside its grid the CT is "absent" (background colour in a
+//    its own mask, weighted by their trilinear weights, so no outside colour bleeds in);
+//    a structure's extent from its smooth boundary field (tricubic B-spline of
+//    render/boundary.h), or, with `smooth = false` (the renderers before issue 19), its
+//    mask by nearest voxel. Outside its grid the CT is "absent" (background colour in a
 //    cut, transparent in the ray caster) and a mask is 0.
 //  * Structures are drawn in list order: where two masks overlap, the earlier one wins.
 //  * The scene holds non-owning pointers: the volumes must outlive the render call.
@@ -36,13 +38,20 @@ struct TexturedStructure {
   std::string name;
   const Volume<RGB8>* texture = nullptr;  // colour per voxel (only read where mask != 0)
   const MaskVolume* mask = nullptr;       // != 0 inside the structure; same grid as texture
+  // Optional: the structure's sub-voxel boundary (render/boundary.h, smoothBoundary of
+  // the mask, on the mask's grid), what the smooth renderers (CutOptions::smooth,
+  // CutawayOptions::smooth, default on) decide inside/outside, outlines, surfaces and
+  // normals from. Null: each render call builds it from the mask itself (default
+  // BoundaryOptions), so a caller that renders a structure more than once passes it.
+  const Volume<float>* boundary = nullptr;
 };
 
 struct RenderScene {
   const Volume<std::int16_t>* ct = nullptr;  // optional, Hounsfield units
   std::vector<TexturedStructure> structures;
   // Throws anatex::Error naming "scene.structures[i].texture"/".mask" when a pointer is
-  // null, a grid is empty or the texture's grid differs from its mask's, and "scene" when
+  // null, a grid is empty or the texture's grid differs from its mask's (".boundary" when a
+// boundary is given on another grid), and "scene" when
   // there is neither a CT nor a structure.
   void validate() const;
 };
