@@ -4,10 +4,8 @@
 
 #include <cmath>
 
-#include <cstdlib>
 
 #include "anatex/core/parallel.h"
-#include "anatex/io/png_io.h"
 #include "anatex/phantom/phantoms.h"
 #include "anatex/render/boundary.h"
 #include "anatex/render/cut.h"
