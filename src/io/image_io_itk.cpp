@@ -236,6 +236,13 @@ ImageInfo readImageInfo(const fs::path& path) {
   }
   auto io = itk::ImageIOFactory::CreateImageIO(file.c_str(), itk::ImageIOFactory::FileModeEnum::ReadMode);
   if (!io) fail("{}: not a readable image (unknown format or corrupt header)", file);
+  // Only the volume formats anatex reads. ITK picks its reader by the file's bytes, so a
+  // PNG named .nrrd reached ITK's PNG reader, whose libpng error handler aborts the
+  // process on a corrupt header (found by the nrrd fuzzer).
+  const std::string ioName = io->GetNameOfClass();
+  if (ioName != "NiftiImageIO" && ioName != "NrrdImageIO" && ioName != "MetaImageIO" && ioName != "GDCMImageIO")
+    fail("{}: a {} file, not a volume (anatex reads NIfTI, NRRD, MetaImage and DICOM)", file,
+         ioName.substr(0, ioName.find("ImageIO")));
   try {
     io->SetFileName(file);
     io->ReadImageInformation();

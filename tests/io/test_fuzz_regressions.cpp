@@ -16,6 +16,17 @@ using namespace anatex;
 TEST(FuzzRegressions, IoInputsAreRefusedCleanly) {
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "nifti"), 1);
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "mha"), 1);
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nrrd"), 1);
+}
+
+// PNG bytes with a corrupt header, named .nrrd: ITK chose its reader by the bytes, and its
+// PNG reader's libpng error handler aborted the process (the nrrd fuzzer, "deadly
+// signal"). Only NIfTI, NRRD, MetaImage and DICOM readers are used now.
+TEST(FuzzRegressions, PngBytesNamedLikeAVolumeAreRefusedNamingTheFormat) {
+  anatex::fuzz::Harness harness("nrrd");
+  EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "nrrd", "png-bytes-with-a-bad-header.nrrd")));
+  const fs::path p = harness.dir() / "image.nrrd";  // what the harness wrote
+  testutil::expectError([&] { readImageInfo(p); }, p.string() + ": a PNG file, not a volume");
 }
 
 // A MetaImage whose ElementType is bytes ITK does not know: ITK's header reader accepts it
