@@ -3,6 +3,7 @@
 #   make test   the same install and build, then the whole test suite
 # Hardening (docs/hardening.md):
 #   make fuzz       the libFuzzer targets (clang) into build-fuzz, each run FUZZ_SECONDS
+#                   (FUZZ_TARGETS: a subset; FUZZ_SEED: a fixed seed, as CI's smoke uses)
 #   make test-asan  everything built with ASan and UBSan into build-asan, then the suite
 #                   (ASAN_CTEST: extra ctest arguments, e.g. a -R or -E subset)
 BUILD ?= build
@@ -12,6 +13,7 @@ DEMO_OUT ?= out/demo
 FUZZ_BUILD ?= build-fuzz
 FUZZ_SECONDS ?= 60
 FUZZ_TARGETS ?=
+FUZZ_SEED ?=
 ASAN_BUILD ?= build-asan
 ASAN_CTEST ?=
 
@@ -47,7 +49,7 @@ fuzz-build: fuzz-deps $(FUZZ_BUILD)/CMakeCache.txt
 	cmake --build $(FUZZ_BUILD) -j $(JOBS)
 
 fuzz: fuzz-build
-	scripts/run-fuzz.sh $(FUZZ_BUILD) $(FUZZ_SECONDS) $(FUZZ_TARGETS)
+	FUZZ_SEED=$(FUZZ_SEED) scripts/run-fuzz.sh $(FUZZ_BUILD) $(FUZZ_SECONDS) $(FUZZ_TARGETS)
 
 $(ASAN_BUILD)/CMakeCache.txt:
 	cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=Release -DANATEX_SANITIZE=address,undefined \

@@ -8,6 +8,8 @@
 # starts: keep what you need, as a regression test under tests/<stage>/fuzz-regressions/). Prints a line per target
 # (executions, seconds, corpus size, result) and exits 1 when any target found something.
 # FUZZ_JOBS=N runs N targets at a time (default 1); the logs are BUILD/findings/<target>.log.
+# FUZZ_SEED=N fixes libFuzzer's seed (CI's smoke: the same mutations on every run; default:
+# a random seed, as a campaign wants).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${1:?usage: run-fuzz.sh BUILD SECONDS [TARGET...]}
@@ -32,6 +34,7 @@ run_one() {
   cp -n fuzz/corpus/"$t"/* "$corpus"/ 2>/dev/null
   local dict=()
   [[ -f fuzz/dict/$t.dict ]] && dict=(-dict="fuzz/dict/$t.dict")
+  [[ -n ${FUZZ_SEED:-} ]] && dict+=(-seed="$FUZZ_SEED")
   local start=$SECONDS
   ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1} UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1} \
   LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$PWD/scripts/lsan.supp:print_suppressions=0} \

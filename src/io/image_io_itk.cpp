@@ -18,6 +18,7 @@
 #include <itkVector.h>
 
 #include "anatex/core/error.h"
+#include "anatex/core/system.h"
 #include "anatex/io/gzip.h"
 #include "anatex/io/image_io.h"
 
@@ -166,6 +167,27 @@ long long mhaDataBytes(const fs::path& path, long long& compressedSize) {
   return -1;
 }
 
+// Checks the fields of a MetaImage header (.mha, .mhd) that ITK's MetaIO trusts before it
+// reads the rest: NDims must be 1, 2 or 3. A negative NDims sent MetaIO's field reader
+// into a loop without end (found by the mha fuzzer).
+void checkMetaImageHeader(const fs::path& path) {
+  const std::string n = lowerName(path);
+  if (!endsWith(n, ".mha") && !endsWith(n, ".mhd")) return;
+  std::ifstream f(path, std::ios::binary);
+  std::string line;
+  for (int lines = 0; lines < 200 && std::getline(f, line); ++lines) {
+    const std::string key = line.substr(0, line.find_first_of(" ="));
+    const auto eq = line.find('=');
+    if (key == "ElementDataFile") return;
+    if (key != "NDims" || eq == std::string::npos) continue;
+    std::string value = line.substr(eq + 1);
+    value.erase(0, value.find_first_not_of(' '));
+    while (!value.empty() && (value.back() == ' ' || value.back() == '\r')) value.pop_back();
+    if (value != "1" && value != "2" && value != "3")
+      fail("{}: corrupt header: NDims = {} (expected 1, 2 or 3)", path.string(), value);
+  }
+}
+
 std::vector<std::string> dicomFiles(const fs::path& dir) {
   auto names = itk::GDCMSeriesFileNames::New();
   names->SetUseSeriesDetails(true);
@@ -243,6 +265,7 @@ ImageInfo readImageInfo(const fs::path& path) {
   if (ioName != "NiftiImageIO" && ioName != "NrrdImageIO" && ioName != "MetaImageIO" && ioName != "GDCMImageIO")
     fail("{}: a {} file, not a volume (anatex reads NIfTI, NRRD, MetaImage and DICOM)", file,
          ioName.substr(0, ioName.find("ImageIO")));
+  if (ioName == "MetaImageIO") checkMetaImageHeader(path);
   try {
     io->SetFileName(file);
     io->ReadImageInformation();
@@ -254,6 +277,21 @@ ImageInfo readImageInfo(const fs::path& path) {
   // complaint and throws later, from GetImageSizeInBytes (found by the mha fuzzer)
   if (io->GetComponentType() == itk::IOComponentEnum::UNKNOWNCOMPONENTTYPE)
     fail("{}: unknown voxel type in the header (e.g. ElementType, datatype or type)", file);
+  // A header may announce any size; the reader would allocate it before it reads a byte
+  // (a 200-byte ASCII NRRD of 2^64 voxels: the nrrd fuzzer). Refuse what cannot be
+  // indexed or would not fit in memory.
+  double voxels = 1;
+  for (unsigned a = 0; a < io->GetNumberOfDimensions(); ++a) {
+    const auto d = io->GetDimensions(a);
+    if (d < 1 || d > 2147483647ull)
+      fail("{}: corrupt header: {} voxels along axis {} (at most 2^31)", file, static_cast<unsigned long long>(d), a);
+    voxels *= static_cast<double>(d);
+  }
+  const double announced = voxels * io->GetNumberOfComponents() * io->GetComponentSize();
+  const double available = availableMemoryBytes();
+  if (available > 0 && announced > available)
+    fail("{}: the header announces {:.4g} voxels ({} of voxel data), more than the {} of memory available", file,
+         voxels, bytesText(announced), bytesText(available));
   ImageInfo info;
   info.components = static_cast<int>(io->GetNumberOfComponents());
   info.componentType = itk::ImageIOBase::GetComponentTypeAsString(io->GetComponentType());

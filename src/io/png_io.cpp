@@ -7,6 +7,9 @@
 #define STBI_NO_PIC
 #define STBI_NO_PNM
 #define STBI_NO_HDR
+// TGA has no signature: stb takes almost any bytes for a TGA header (an 18-byte file of
+// 20617 x 51790 pixels took 29 s and 740 MB: the png fuzzer). PNG, JPEG and BMP remain.
+#define STBI_NO_TGA
 #include <stb/stb_image.h>
 #include <stb/stb_image_write.h>
 
@@ -22,6 +25,10 @@ Image2D readImage2D(const std::filesystem::path& path, int desiredChannels) {
   int w = 0, h = 0, c = 0;
   if (!stbi_info(path.string().c_str(), &w, &h, &c))
     fail("{}: not a readable 2-D image ({})", path.string(), stbi_failure_reason());
+  // an exemplar, not a poster: a small file may still announce a huge image
+  constexpr long long kMaxPixels = 8192LL * 8192;
+  if (w <= 0 || h <= 0 || static_cast<long long>(w) * h > kMaxPixels)
+    fail("{}: {} x {} pixels: more than anatex reads as an image (at most 8192 x 8192)", path.string(), w, h);
   int want = desiredChannels;
   if (want == 0) want = (c == 2) ? 1 : c;
   unsigned char* data = stbi_load(path.string().c_str(), &w, &h, &c, want);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "anatex/io/image_io.h"
+#include "anatex/io/png_io.h"
 #include "anatex/io/report.h"
 #include "fuzz_regressions.h"
 #include "test_util.h"
@@ -15,8 +16,42 @@ using namespace anatex;
 
 TEST(FuzzRegressions, IoInputsAreRefusedCleanly) {
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "nifti"), 1);
-  EXPECT_EQ(testutil::replayFuzzRegressions("io", "mha"), 1);
-  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nrrd"), 1);
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "mha"), 2);
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nrrd"), 2);
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "png"), 1);
+}
+
+// A MetaImage header with NDims = -3: ITK's MetaIO field reader never returned (the mha
+// fuzzer's timeout). anatex checks NDims before ITK reads the header.
+TEST(FuzzRegressions, MhaNegativeNDimsIsRefusedWithoutHanging) {
+  anatex::fuzz::Harness harness("mha");
+  EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "mha", "negative-ndims.mha")));
+  const fs::path p = harness.dir() / "image.mha";
+  testutil::expectError([&] { readImageInfo(p); }, p.string() + ": corrupt header: NDims = -3");
+}
+
+// An ASCII NRRD of 200 bytes whose sizes announce about 2.6e105 voxels: ITK allocated the
+// volume before reading it (ASan: "allocator is out of memory"). Sizes beyond 2^31 per
+// axis, or voxel data beyond the memory available, are refused from the header.
+TEST(FuzzRegressions, NrrdAnnouncingMoreVoxelsThanFitIsRefusedFromItsHeader) {
+  anatex::fuzz::Harness harness("nrrd");
+  EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "nrrd", "ascii-2e105-voxels.nrrd")));
+  const fs::path p = harness.dir() / "image.nrrd";
+  testutil::expectError([&] { readImage<float>(p); }, p.string() + ": corrupt header:");
+  // a header within 2^31 per axis that still would not fit
+  const fs::path big = harness.dir() / "big.nrrd";
+  std::ofstream(big) << "NRRD0004\ntype: float\ndimension: 3\nsizes: 100000 100000 1000\nencoding: ascii\n\n1 2 3\n";
+  testutil::expectError([&] { readImage<float>(big); }, "of memory available");
+}
+
+// 18 bytes without a signature that stb_image took for a TGA header of 20617 x 51790
+// pixels (29 s and 740 MB under ASan: the png fuzzer's timeout). TGA is no longer read,
+// and no image beyond 8192 x 8192 pixels is.
+TEST(FuzzRegressions, HeaderlessBytesAreNotReadAsAHugeTga) {
+  anatex::fuzz::Harness harness("png");
+  EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "png", "headerless-bytes-read-as-tga.png")));
+  const fs::path p = harness.dir() / "exemplar.png";  // what the harness wrote
+  testutil::expectError([&] { readImage2D(p); }, p.string() + ": not a readable 2-D image");
 }
 
 // PNG bytes with a corrupt header, named .nrrd: ITK chose its reader by the bytes, and its
