@@ -4,7 +4,8 @@
 // Usage: bench_coords_cli [out.json] [runs=3] [anatex binary]
 // Runs the CLI `runs` times into a temporary folder and writes the wall seconds of every
 // run, their median, the stages of the median run (the report's: scan conversion,
-// frames, regions, streamlines, write), its peak memory and the machine.
+// frames, regions, write; streamlines are traced only with --streamlines), its peak memory and
+// the machine.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>

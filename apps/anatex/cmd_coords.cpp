@@ -1,9 +1,13 @@
 // anatex coords (--mrep FILE [--strict] | --label FILE --value N) [--reference IMAGE | --spacing MM] --out DIR
+#include <filesystem>
+#include <functional>
 #include <memory>
+#include <vector>
 
 #include "anatex/coords/label_coords.h"
 #include "anatex/coords/model_coordinates.h"
 #include "anatex/core/error.h"
+#include "anatex/core/parallel.h"
 #include "anatex/io/image_io.h"
 #include "anatex/io/mesh_io.h"
 #include "anatex/io/output_dir.h"
@@ -28,7 +32,8 @@ struct CoordsArgs {
   std::string regionAxis;
   std::vector<double> thresholds;
   bool thresholdsGiven = false;
-  bool noStreamlines = false;
+  bool noStreamlines = false;  // the default; kept so that older command lines still run
+  bool streamlines = false;    // --streamlines
   bool writePart = false;  // --part: part.nii.gz (nothing downstream reads it)
   bool spacingGiven = false;  // --spacing on the command line
 };
@@ -41,7 +46,10 @@ void runCoords(CoordsArgs& a) {
     if (!a.regionAxis.empty()) a.opt.regions.axis = a.regionAxis;
     if (a.thresholdsGiven) a.opt.regions.thresholds = a.thresholds;
   }
-  a.opt.computeStreamlines = !a.noStreamlines;
+  // streamlines.vtk (the largest output, read by nothing downstream) only on request,
+  // as a scene's "exports": ["streamlines"]
+  if (a.streamlines && a.noStreamlines) fail("--streamlines and --no-streamlines: give one");
+  a.opt.computeStreamlines = a.streamlines;
   a.opt.validate();
 
   // Read and check every input before any work starts.
@@ -106,21 +114,28 @@ void runCoords(CoordsArgs& a) {
                               : coordinatesFromLabel(*target, a.opt, progress);
   for (const auto& [name, s] : mc.stageSeconds) report.addStage(name, s);
   report.stage("write", [&] {
-    writeImage(out.path("x2u.nii.gz"), mc.field.x2u);
-    writeImage(out.path("mask.nii.gz"), mc.field.mask);
-    if (a.writePart) writeImage(out.path("part.nii.gz"), mc.field.part);
-    writeImage(out.path("du.nii.gz"), mc.frames.du);
-    writeImage(out.path("dv.nii.gz"), mc.frames.dv);
-    writeImage(out.path("dtau.nii.gz"), mc.frames.dtau);
-    writeImage(out.path("regions.nii.gz"), mc.regions.regions);
-    writeImage(out.path("transition.nii.gz"), mc.regions.transition);
-    if (a.opt.computeStreamlines) writeVtk(out.path("streamlines.vtk"), mc.streamlines);
-    writePng(out.path("preview.png"), coordinatePreview(mc.field, mc.regions.regions));
+    // the files at the same time (core/parallel.h parallelTasks): their writing is mostly
+    // single-threaded; the staging paths are taken here, in this thread
+    std::vector<std::function<void()>> files;
+    auto add = [&](const std::string& name, auto&& write) {
+      files.push_back([p = out.path(name), write] { write(p); });
+    };
+    add("x2u.nii.gz", [&](const std::filesystem::path& p) { writeImage(p, mc.field.x2u); });
+    add("du.nii.gz", [&](const std::filesystem::path& p) { writeImage(p, mc.frames.du); });
+    add("dv.nii.gz", [&](const std::filesystem::path& p) { writeImage(p, mc.frames.dv); });
+    add("dtau.nii.gz", [&](const std::filesystem::path& p) { writeImage(p, mc.frames.dtau); });
+    if (a.opt.computeStreamlines) add("streamlines.vtk", [&](const std::filesystem::path& p) { writeVtk(p, mc.streamlines); });
+    add("mask.nii.gz", [&](const std::filesystem::path& p) { writeImage(p, mc.field.mask); });
+    if (a.writePart) add("part.nii.gz", [&](const std::filesystem::path& p) { writeImage(p, mc.field.part); });
+    add("regions.nii.gz", [&](const std::filesystem::path& p) { writeImage(p, mc.regions.regions); });
+    add("transition.nii.gz", [&](const std::filesystem::path& p) { writeImage(p, mc.regions.transition); });
+    add("preview.png", [&](const std::filesystem::path& p) { writePng(p, coordinatePreview(mc.field, mc.regions.regions)); });
     if (model) {
-      TriMesh b = impliedBoundary(*model, 4, 8);
-      writeObj(out.path("boundary.obj"), b);
-      writeVtk(out.path("boundary.vtk"), b);
+      const TriMesh b = impliedBoundary(*model, 4, 8);
+      add("boundary.obj", [b](const std::filesystem::path& p) { writeObj(p, b); });
+      add("boundary.vtk", [b](const std::filesystem::path& p) { writeVtk(p, b); });
     }
+    parallelTasks(files);
   });
   P["region_axis"] = mc.regionsUsed.axis;
   P["thresholds"] = mc.regionsUsed.thresholds;
@@ -161,7 +176,8 @@ void registerCoords(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--seed-spacing", a->opt.streamlines.seedSpacing, "Streamline seed spacing in mm")
       ->capture_default_str();
-  sub->add_flag("--no-streamlines", a->noStreamlines, "Skip the du streamlines");
+  sub->add_flag("--streamlines", a->streamlines, "Also trace the du streamlines and write streamlines.vtk");
+  sub->add_flag("--no-streamlines", a->noStreamlines, "No streamlines (the default)");
   sub->add_flag("--strict", a->opt.strictLegality,
                 "Refuse an illegal m-rep (spokes that cross or point through the sheet) instead of warning "
                 "and converting it");

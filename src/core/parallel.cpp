@@ -1,5 +1,7 @@
 #include "anatex/core/parallel.h"
 
+#include <exception>
+
 namespace anatex {
 
 void setThreadCount(int n) {
@@ -8,5 +10,18 @@ void setThreadCount(int n) {
 }
 
 int threadCount() { return omp_get_max_threads(); }
+
+void parallelTasks(const std::vector<std::function<void()>>& tasks) {
+  std::vector<std::exception_ptr> errors(tasks.size());
+  parallelForDynamic(static_cast<std::int64_t>(tasks.size()), 1, [&](std::int64_t i) {
+    try {
+      tasks[i]();
+    } catch (...) {
+      errors[i] = std::current_exception();
+    }
+  });
+  for (const auto& e : errors)
+    if (e) std::rethrow_exception(e);
+}
 
 }  // namespace anatex

@@ -18,7 +18,11 @@ namespace {
 bool gzipMember(const unsigned char* in, std::size_t n, std::vector<unsigned char>& out) {
   z_stream z{};
   // windowBits 15 + 16: a gzip header and trailer instead of zlib's
-  if (deflateInit2(&z, 1, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK) return false;
+  // Z_RLE: matches of distance 1 only, i.e. runs (a volume is mostly zeros outside its
+  // structure); half the time of the default strategy for the same size on anatex's
+  // float volumes (du of the 273 x 221 x 141 ellipsoid: 0.57 s against 1.12 s, 34.1 MB
+  // against 34.0 MB)
+  if (deflateInit2(&z, 1, Z_DEFLATED, 15 + 16, 8, Z_RLE) != Z_OK) return false;
   out.resize(deflateBound(&z, static_cast<uLong>(n)) + 64);
   z.next_in = const_cast<unsigned char*>(in);
   z.avail_in = static_cast<uInt>(n);

@@ -415,10 +415,10 @@ void writeImage(const fs::path& path, const Volume<T>& volume) {
   std::error_code ec;
   if (!fs::exists(itkFile, ec) || fs::file_size(itkFile, ec) == 0) fail("{}: cannot write image", file);
   if (niiGz) {
-    std::string bytes;
+    std::string bytes(static_cast<std::size_t>(fs::file_size(itkFile, ec)), '\0');
     {
-      std::ifstream in(itkFile, std::ios::binary);
-      bytes.assign(std::istreambuf_iterator<char>(in), {});
+      std::ifstream in(itkFile, std::ios::binary);  // one read: istreambuf_iterator took 1 s per 100 MB
+      if (!in.read(bytes.data(), static_cast<std::streamsize>(bytes.size()))) fail("{}: cannot write image", file);
     }
     fs::remove(itkFile, ec);
     writeGzip(path, bytes.data(), bytes.size());

@@ -3,6 +3,7 @@
 #include <charconv>
 #include <cstdint>
 #include <cstring>
+#include <vector>
 #include <fstream>
 #include <sstream>
 
@@ -57,15 +58,16 @@ void writeVtk(const std::filesystem::path& path, const TriMesh& mesh) {
 }
 
 namespace {
-// Legacy VTK BINARY data are big-endian.
+// Legacy VTK BINARY data are big-endian. Appended to a buffer written at once (4-byte
+// stream writes took over a second for 10^7 points).
 template <class T>
-void putBigEndian(std::ostream& f, T v) {
+void putBigEndian(std::vector<char>& buf, T v) {
   static_assert(sizeof(T) == 4);
   std::uint32_t u;
   std::memcpy(&u, &v, 4);
-  const unsigned char b[4] = {static_cast<unsigned char>(u >> 24), static_cast<unsigned char>(u >> 16),
-                              static_cast<unsigned char>(u >> 8), static_cast<unsigned char>(u)};
-  f.write(reinterpret_cast<const char*>(b), 4);
+  const char b[4] = {static_cast<char>(u >> 24), static_cast<char>(u >> 16), static_cast<char>(u >> 8),
+                     static_cast<char>(u)};
+  buf.insert(buf.end(), b, b + 4);
 }
 }  // namespace
 
@@ -80,17 +82,22 @@ void writeVtk(const std::filesystem::path& path, const Polylines& lines) {
   // to print as text (ParaView, VTK and 3D Slicer read both).
   f << "# vtk DataFile Version 3.0\nanatex polylines (world LPS mm)\nBINARY\nDATASET POLYDATA\n";
   f << "POINTS " << points << " float\n";
+  std::vector<char> buf;
+  buf.reserve(12 * points);
   for (const auto& l : lines.lines)
     for (const auto& p : l)
-      for (int c = 0; c < 3; ++c) putBigEndian(f, static_cast<float>(p[c]));
+      for (int c = 0; c < 3; ++c) putBigEndian(buf, static_cast<float>(p[c]));
+  f.write(buf.data(), static_cast<std::streamsize>(buf.size()));
   f << "\nLINES " << cells << ' ' << points + cells << '\n';
+  buf.clear();
   std::size_t base = 0;
   for (const auto& l : lines.lines) {
     if (l.empty()) continue;
-    putBigEndian(f, static_cast<std::int32_t>(l.size()));
-    for (std::size_t i = 0; i < l.size(); ++i) putBigEndian(f, static_cast<std::int32_t>(base + i));
+    putBigEndian(buf, static_cast<std::int32_t>(l.size()));
+    for (std::size_t i = 0; i < l.size(); ++i) putBigEndian(buf, static_cast<std::int32_t>(base + i));
     base += l.size();
   }
+  f.write(buf.data(), static_cast<std::streamsize>(buf.size()));
   f << '\n';
   checkWritten(f, path);
 }

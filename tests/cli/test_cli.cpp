@@ -297,7 +297,7 @@ TEST_F(Cli, CoordsOnAPhantomModelWritesEveryOutput) {
   const fs::path p = phantom("scm", "p");
   const fs::path out = preparedOut();
   const Result r = anatex({"coords", "--mrep", "p/model.mrep.json", "--reference", "p/ct.nii.gz", "--out", "out",
-                           "--seed", "3", "--part"});
+                           "--seed", "3", "--part", "--streamlines"});
   ASSERT_EQ(r.rc, 0) << r.describe();
   std::set<std::string> expect = {"old.txt"};
   for (const char* f : {"x2u.nii.gz", "mask.nii.gz", "part.nii.gz", "du.nii.gz", "dv.nii.gz", "dtau.nii.gz",
@@ -690,10 +690,10 @@ TEST_F(Cli, CoordsIsByteIdenticalAcrossThreadCounts) {
   phantom("scm", "p", {"--seed", "5"});
   for (const char* t : {"1", "2"}) {
     const Result r = anatex({"coords", "--mrep", "p/model.mrep.json", "--reference", "p/ct.nii.gz", "--out",
-                             std::string("c") + t, "--threads", t, "--quiet"});
+                             std::string("c") + t, "--threads", t, "--quiet", "--streamlines"});
     ASSERT_EQ(r.rc, 0) << r.describe();
     const Result l = anatex({"coords", "--label", "p/label.nii.gz", "--value", "1", "--out", std::string("l") + t,
-                             "--threads", t, "--quiet"});
+                             "--threads", t, "--quiet", "--streamlines"});
     ASSERT_EQ(l.rc, 0) << l.describe();
   }
   for (const char* f : {"x2u.nii.gz", "du.nii.gz", "dv.nii.gz", "dtau.nii.gz", "mask.nii.gz", "regions.nii.gz",
