@@ -13,6 +13,9 @@
 #include <itkImageFileWriter.h>
 #include <itkImageIOFactory.h>
 #include <itkImageSeriesReader.h>
+#include <itkMetaImageIO.h>
+#include <itkNiftiImageIO.h>
+#include <itkNrrdImageIO.h>
 #include <itkRGBAPixel.h>
 #include <itkRGBPixel.h>
 #include <itkVector.h>
@@ -157,7 +160,11 @@ long long mhaDataBytes(const fs::path& path, long long& compressedSize) {
     auto eq = line.find('=');
     std::string key = line.substr(0, line.find_first_of(" =")), value = eq == std::string::npos ? "" : line.substr(eq + 1);
     value.erase(0, value.find_first_not_of(' '));
-    if (key == "CompressedDataSize") compressedSize = std::atoll(value.c_str());
+    if (key == "CompressedDataSize") {
+      compressedSize = std::atoll(value.c_str());
+      // MetaIO allocates this many bytes before it reads them (the mha fuzzer)
+      if (compressedSize <= 0) fail("{}: corrupt header: CompressedDataSize = {}", path.string(), value);
+    }
     if (key == "ElementDataFile") {
       if (value.rfind("LOCAL", 0) != 0) return -1;
       std::error_code ec;
@@ -243,6 +250,25 @@ bool isVolumePath(const fs::path& path) {
   return false;
 }
 
+namespace {
+// The reader of a volume file, chosen by its name (isVolumePath's endings), never by its
+// bytes: ITK's factory asks every reader whether it can read the file, and some read it
+// to answer (GDCM failed an assert on bytes named .nrrd, ITK's PNG reader aborted on a
+// corrupt PNG named .nrrd: the nrrd fuzzer). Bytes of another format are refused.
+itk::ImageIOBase::Pointer volumeIO(const fs::path& path) {
+  const std::string file = path.string(), n = lowerName(path);
+  itk::ImageIOBase::Pointer io;
+  std::string format;
+  if (endsWith(n, ".nii") || endsWith(n, ".nii.gz")) io = itk::NiftiImageIO::New(), format = "NIfTI";
+  else if (endsWith(n, ".nrrd") || endsWith(n, ".nhdr")) io = itk::NrrdImageIO::New(), format = "NRRD";
+  else if (endsWith(n, ".mha") || endsWith(n, ".mhd")) io = itk::MetaImageIO::New(), format = "MetaImage";
+  else if (endsWith(n, ".dcm")) io = itk::GDCMImageIO::New(), format = "DICOM";
+  else fail("{}: unknown volume format (anatex reads .nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd, .dcm or a DICOM folder)", file);
+  if (!io->CanReadFile(file.c_str())) fail("{}: not a {} file (unknown format or corrupt header)", file, format);
+  return io;
+}
+}  // namespace
+
 ImageInfo readImageInfo(const fs::path& path) {
   requireReadable(path);
   std::error_code ec;
@@ -256,15 +282,8 @@ ImageInfo readImageInfo(const fs::path& path) {
     info.componentType = "dicom";
     return info;
   }
-  auto io = itk::ImageIOFactory::CreateImageIO(file.c_str(), itk::ImageIOFactory::FileModeEnum::ReadMode);
-  if (!io) fail("{}: not a readable image (unknown format or corrupt header)", file);
-  // Only the volume formats anatex reads. ITK picks its reader by the file's bytes, so a
-  // PNG named .nrrd reached ITK's PNG reader, whose libpng error handler aborts the
-  // process on a corrupt header (found by the nrrd fuzzer).
+  itk::ImageIOBase::Pointer io = volumeIO(path);
   const std::string ioName = io->GetNameOfClass();
-  if (ioName != "NiftiImageIO" && ioName != "NrrdImageIO" && ioName != "MetaImageIO" && ioName != "GDCMImageIO")
-    fail("{}: a {} file, not a volume (anatex reads NIfTI, NRRD, MetaImage and DICOM)", file,
-         ioName.substr(0, ioName.find("ImageIO")));
   if (ioName == "MetaImageIO") checkMetaImageHeader(path);
   try {
     io->SetFileName(file);
@@ -358,6 +377,7 @@ Volume<T> readImage(const fs::path& path) {
     checkComplete(path, info);
     auto reader = itk::ImageFileReader<ImageT>::New();
     reader->SetFileName(file);
+    reader->SetImageIO(volumeIO(path));  // not the factory (volumeIO)
     reader->Update();
     return copyOut<T>(reader->GetOutput());
   } catch (const itk::ExceptionObject& e) {

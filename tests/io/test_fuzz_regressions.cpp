@@ -17,8 +17,18 @@ using namespace anatex;
 TEST(FuzzRegressions, IoInputsAreRefusedCleanly) {
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "nifti"), 1);
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "mha"), 2);
-  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nrrd"), 2);
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nrrd"), 3);
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "png"), 1);
+}
+
+// Bytes that GDCM took for DICOM, named .nrrd: asked by ITK's factory whether it could
+// read them, GDCM's reader failed an assert (abort; the nrrd fuzzer's smoke). The file's
+// name decides the reader now, and the NRRD reader refuses them.
+TEST(FuzzRegressions, DicomLikeBytesNamedNrrdAreRefusedNamingTheFormat) {
+  anatex::fuzz::Harness harness("nrrd");
+  EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "nrrd", "dicom-like-bytes-named-nrrd.nrrd")));
+  const fs::path p = harness.dir() / "image.nrrd";  // a NRRD magic, then bytes GDCM took for DICOM
+  testutil::expectError([&] { readImageInfo(p); }, p.string() + ": cannot read image header");
 }
 
 // A MetaImage header with NDims = -3: ITK's MetaIO field reader never returned (the mha
@@ -61,7 +71,7 @@ TEST(FuzzRegressions, PngBytesNamedLikeAVolumeAreRefusedNamingTheFormat) {
   anatex::fuzz::Harness harness("nrrd");
   EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "nrrd", "png-bytes-with-a-bad-header.nrrd")));
   const fs::path p = harness.dir() / "image.nrrd";  // what the harness wrote
-  testutil::expectError([&] { readImageInfo(p); }, p.string() + ": a PNG file, not a volume");
+  testutil::expectError([&] { readImageInfo(p); }, p.string() + ": not a NRRD file");
 }
 
 // A MetaImage whose ElementType is bytes ITK does not know: ITK's header reader accepts it
