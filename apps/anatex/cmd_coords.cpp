@@ -79,15 +79,8 @@ void runCoords(CoordsArgs& a) {
     grid = Grid::covering(box.lo, box.hi, a.spacing);
   }
   // The memory guard (pipeline/memory.h), before any work.
-  pipeline::MemoryEstimate memory;
-  pipeline::StageEstimate st;
-  st.stage = "coordinates";
-  st.scaledBytes = coordinatesPeakBytes(grid);
-  st.bytes = pipeline::kBaseBytes + st.scaledBytes;
-  st.field = a.reference.empty() ? "--spacing" : "--reference grid's spacing";
-  st.knobValue = grid.spacing.minCoeff();
-  st.what = fmt::format("a {} x {} x {} grid at {:.3g} mm", grid.size[0], grid.size[1], grid.size[2], st.knobValue);
-  memory.stages.push_back(st);
+  const pipeline::MemoryEstimate memory =
+      pipeline::estimateCoordinatesMemory(grid, a.reference.empty() ? "--spacing" : "--reference grid's spacing");
   pipeline::checkMemory(memory, model ? a.mrep : a.label, maxMemoryBytes(a.common));
   if (target && a.spacingGiven) target = resampleLabel(*target, a.spacing);
 

@@ -241,13 +241,23 @@ Volume<T> copyOut(typename itk::Image<typename ItkPixel<T>::type, 3>::Pointer im
 
 }  // namespace
 
+namespace {
+// The volume file endings anatex reads and their formats; nullptr for any other name.
+const char* volumeFormat(const fs::path& path) {
+  static const std::pair<const char*, const char*> kEndings[] = {
+      {".nii", "NIfTI"}, {".nii.gz", "NIfTI"}, {".nrrd", "NRRD"},  {".nhdr", "NRRD"},
+      {".mha", "MetaImage"}, {".mhd", "MetaImage"}, {".dcm", "DICOM"}};
+  const std::string n = lowerName(path);
+  for (const auto& [ending, format] : kEndings)
+    if (endsWith(n, ending)) return format;
+  return nullptr;
+}
+}  // namespace
+
 bool isVolumePath(const fs::path& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) return true;
-  std::string n = lowerName(path);
-  for (const char* e : {".nii", ".nii.gz", ".nrrd", ".nhdr", ".mha", ".mhd", ".dcm"})
-    if (endsWith(n, e)) return true;
-  return false;
+  return volumeFormat(path) != nullptr;
 }
 
 namespace {
@@ -256,15 +266,16 @@ namespace {
 // to answer (GDCM failed an assert on bytes named .nrrd, ITK's PNG reader aborted on a
 // corrupt PNG named .nrrd: the nrrd fuzzer). Bytes of another format are refused.
 itk::ImageIOBase::Pointer volumeIO(const fs::path& path) {
-  const std::string file = path.string(), n = lowerName(path);
+  const std::string file = path.string();
+  const char* format = volumeFormat(path);
+  if (!format) fail("{}: unknown volume format (anatex reads .nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd, .dcm or a DICOM folder)", file);
+  const std::string f = format;
   itk::ImageIOBase::Pointer io;
-  std::string format;
-  if (endsWith(n, ".nii") || endsWith(n, ".nii.gz")) io = itk::NiftiImageIO::New(), format = "NIfTI";
-  else if (endsWith(n, ".nrrd") || endsWith(n, ".nhdr")) io = itk::NrrdImageIO::New(), format = "NRRD";
-  else if (endsWith(n, ".mha") || endsWith(n, ".mhd")) io = itk::MetaImageIO::New(), format = "MetaImage";
-  else if (endsWith(n, ".dcm")) io = itk::GDCMImageIO::New(), format = "DICOM";
-  else fail("{}: unknown volume format (anatex reads .nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd, .dcm or a DICOM folder)", file);
-  if (!io->CanReadFile(file.c_str())) fail("{}: not a {} file (unknown format or corrupt header)", file, format);
+  if (f == "NIfTI") io = itk::NiftiImageIO::New();
+  else if (f == "NRRD") io = itk::NrrdImageIO::New();
+  else if (f == "MetaImage") io = itk::MetaImageIO::New();
+  else io = itk::GDCMImageIO::New();
+  if (!io->CanReadFile(file.c_str())) fail("{}: not a {} file (unknown format or corrupt header)", file, f);
   return io;
 }
 }  // namespace

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <filesystem>
 #include <map>
 
 #include <fmt/format.h>
@@ -57,10 +58,15 @@ double sceneSpacing(const Scene& scene) {
   return 1.0;
 }
 
-Grid structureGrid(const Scene& scene, std::size_t s, double spacingMm) {
+namespace {
+// structureGrid with the label maps read once per file (a scene's structures often share one).
+Grid structureGrid(const Scene& scene, std::size_t s, double spacingMm,
+                   std::map<std::filesystem::path, Volume<std::int32_t>>& labelMaps) {
   const SceneStructure& S = scene.structures.at(s);
   if (S.isLabel()) {
-    const Volume<std::int32_t> labels = readImage<std::int32_t>(S.label);
+    auto it = labelMaps.find(S.label);
+    if (it == labelMaps.end()) it = labelMaps.emplace(S.label, readImage<std::int32_t>(S.label)).first;
+    const Volume<std::int32_t>& labels = it->second;
     Grid g = cropLabelGrid(labels, S.value, scene.marginMm, S.labelText);
     if (S.labelSpacingMm > 0) g = resampledLabelGrid(g, S.labelSpacingMm);
     return g;
@@ -68,6 +74,12 @@ Grid structureGrid(const Scene& scene, std::size_t s, double spacingMm) {
   const MRep model = S.model ? *S.model : readMRep(S.mrep);
   const Box3 box = boundingBox(model, scene.marginMm);
   return Grid::covering(box.lo, box.hi, spacingMm);
+}
+}  // namespace
+
+Grid structureGrid(const Scene& scene, std::size_t s, double spacingMm) {
+  std::map<std::filesystem::path, Volume<std::int32_t>> labelMaps;
+  return structureGrid(scene, s, spacingMm, labelMaps);
 }
 
 MemoryEstimate estimateMemory(const Scene& scene, double spacingMm) {
@@ -80,9 +92,10 @@ MemoryEstimate estimateMemory(const Scene& scene, double spacingMm) {
   double fieldsHeld = 0;  // their boundary fields, built before the cuts (the transient peak of one, 40 B per voxel, is below its synthesis's)
   double largestCut = 0, largestCutPixel = 0;
   std::string largestCutWhat;
+  std::map<std::filesystem::path, Volume<std::int32_t>> labelMaps;
   for (std::size_t s = 0; s < scene.structures.size(); ++s) {
     const SceneStructure& S = scene.structures[s];
-    const Grid g = structureGrid(scene, s, spacingMm);
+    const Grid g = structureGrid(scene, s, spacingMm, labelMaps);
     const double n = voxels(g);
     StageEstimate e;
     if (S.isLabel()) {
@@ -96,7 +109,7 @@ MemoryEstimate estimateMemory(const Scene& scene, double spacingMm) {
     e.what = gridText(g);
     const std::string name = S.name + ": ";
     // a label structure's coordinates also hold the label map while they crop it
-    const double labelBytes = S.isLabel() ? 4.0 * voxels(readImageInfo(S.label).grid) : 0.0;
+    const double labelBytes = S.isLabel() ? 4.0 * voxels(labelMaps.at(S.label).grid) : 0.0;
     e.stage = name + "coordinates";
     e.scaledBytes = coordinatesPeakBytes(g);
     e.bytes = base + held + labelBytes + e.scaledBytes;
@@ -147,6 +160,19 @@ MemoryEstimate estimateMemory(const Scene& scene, double spacingMm) {
     e.bytes = base + held + fieldsHeld + e.scaledBytes;
     est.stages.push_back(e);
   }
+  return est;
+}
+
+MemoryEstimate estimateCoordinatesMemory(const Grid& grid, const std::string& field) {
+  StageEstimate st;
+  st.stage = "coordinates";
+  st.scaledBytes = coordinatesPeakBytes(grid);
+  st.bytes = kBaseBytes + st.scaledBytes;
+  st.field = field;
+  st.knobValue = grid.spacing.minCoeff();
+  st.what = gridText(grid);
+  MemoryEstimate est;
+  est.stages.push_back(st);
   return est;
 }
 

@@ -63,6 +63,10 @@ Grid structureGrid(const Scene& scene, std::size_t s, double spacingMm);
 // rule: sceneSpacing). Cached structures are counted as computed (an upper bound).
 MemoryEstimate estimateMemory(const Scene& scene, double spacingMm);
 
+// The estimate of computing coordinates alone on `grid` (`anatex coords`): one stage
+// "coordinates" whose knob is `field` (the flag that sets the grid's spacing).
+MemoryEstimate estimateCoordinatesMemory(const Grid& grid, const std::string& field);
+
 // The m-rep grid spacing runScene uses: the scene's spacing_mm, else the CT's smallest
 // spacing (at least 0.25 mm), else 1 mm. Reads the CT's header only.
 double sceneSpacing(const Scene& scene);
