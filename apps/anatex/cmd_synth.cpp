@@ -187,6 +187,51 @@ void runLazy(SynthCli& a) {
                              out.dir().string()));
 }
 
+// --lazy without --coords: a cube from the lazy engine (synth::lazyCube), the texture at
+// one texel per exemplar pixel, for comparing with the dense engine's cubes (anatex
+// metrics). --exemplar (turned by --exemplar-rotate) for every slice orientation unless
+// --exemplar-x/-y/-z gives its own. Writes solid.nii.gz (RGB, pixel_mm voxels) and report.json.
+void runLazyCube(SynthCli& a) {
+  if (!a.exemplarAcross.empty() || !a.exemplarSheet.empty() || !a.material.empty())
+    fail("{}: guided mode only (with --coords); a lazy cube takes --exemplar or --exemplar-x/-y/-z",
+         !a.material.empty() ? "--material" : (a.exemplarAcross.empty() ? "--exemplar-sheet" : "--exemplar-across"));
+  if (a.given("--cut-size")) fail("--cut-size: with --lazy --coords (the cuts through a structure)");
+  for (const char* f : {"--periodic", "--schedule", "--levels", "--iterations", "--solver", "--feature", "--axes",
+                        "--exemplar-size", "--taps", "--band-transfer"})
+    if (a.given(f)) fail("{}: an option of the dense engine; the lazy cube takes --size, --pixel-mm, --seed", f);
+  if (a.rotate != 0 && a.rotate != 90 && a.rotate != 180 && a.rotate != 270)
+    fail("--exemplar-rotate: must be 0, 90, 180 or 270 degrees clockwise (got {})", a.rotate);
+  const std::string* per[3] = {&a.exemplarX, &a.exemplarY, &a.exemplarZ};
+  const char* flags[3] = {"--exemplar-x", "--exemplar-y", "--exemplar-z"};
+  std::optional<Image2D> img[3];
+  for (int i = 0; i < 3; ++i) {
+    if (!per[i]->empty()) img[i] = loadExemplar(*per[i], flags[i]);
+    else if (!a.exemplar.empty()) img[i] = synth::rotated(loadExemplar(a.exemplar, "--exemplar"), a.rotate);
+    else fail("no exemplar for the slices orthogonal to {}: give --exemplar or {}", "xyz"[i], flags[i]);
+  }
+  synth::GuidedMaterial m;
+  m.along = *img[1];
+  m.across = *img[0];
+  m.sheet = *img[2];
+  synth::LazyOptions lo;
+  lo.pixelMm = a.pixelMm;
+  lo.seed = a.common.seed;
+  lo.colourTransfer = false;  // the user's exemplars as given
+  OutputDir out(a.common.out);
+  Report report("synth");
+  report.setSeed(a.common.seed);
+  report.parameters() = {{"lazy", true},       {"size", a.o.size},         {"pixel_mm", a.pixelMm},
+                         {"exemplar", a.exemplar}, {"exemplar_x", a.exemplarX}, {"exemplar_y", a.exemplarY},
+                         {"exemplar_z", a.exemplarZ}, {"exemplar_rotate", a.rotate}, {"threads", a.common.threads}};
+  const Volume<RGB8> solid =
+      report.stage("lazy cube", [&] { return synth::lazyCube(m, a.o.size, lo, makeProgress(a.common)); });
+  report.stage("write", [&] { writeImage(out.path("solid.nii.gz"), solid); });
+  report.write(out.path("report.json"));
+  out.commit();
+  info(a.common, fmt::format("anatex synth --lazy: wrote a {}^3 cube at {} mm per exemplar pixel to {}", a.o.size,
+                             a.pixelMm, out.dir().string()));
+}
+
 // Guided synthesis over a structure (`--coords DIR`, written by `anatex coords`).
 void runGuided(SynthCli& a) {
   const bool withMaterial = !a.material.empty();
@@ -353,7 +398,7 @@ void run(SynthCli& a) {
   a.o.histograms = !a.noHistograms;
   a.o.seed = a.common.seed;
   if (a.coords.empty()) {
-    if (a.lazy) fail("--lazy: needs --coords DIR (the structure whose cuts it draws)");
+    if (a.lazy) return runLazyCube(a);
     return runCube(a);
   }
   // cube-only flags would be ignored by the guided mode: refuse them
@@ -447,7 +492,8 @@ void registerSynth(CLI::App& app) {
       ->capture_default_str();
   sub->add_flag("--lazy", a->lazy,
                 "Guided mode: the texture at its own scale (--pixel-mm), drawn only in cuts along and through "
-                "the structure (cut-along.png, cut-through.png; synth/lazy.h)");
+                "the structure (cut-along.png, cut-through.png; synth/lazy.h); without --coords, a --size cube "
+                "from the lazy engine (solid.nii.gz), to compare with the dense engine");
   sub->add_option("--pixel-mm", a->pixelMm, "With --lazy: mm per exemplar pixel")->capture_default_str();
   sub->add_option("--cut-size", a->cutSize, "With --lazy: the cuts' long side in pixels")->capture_default_str();
   // --help sections: what most runs need first, the engine (docs/synthesis.md), the guided mode.

@@ -196,6 +196,10 @@ struct LazySynthesizer::Impl {
   bool gray = false;
   float threshold = 0.25f;
   std::vector<std::vector<ExemplarLevel>> ex;  // distinct exemplar -> level
+  // per exemplar and level, the PCA basis transposed (d x D, column-major): the projection
+  // as D column updates of d floats, which vectorise better than Pca::project's d dot
+  // products of length D (that kernel was 8 % of bench_lazy)
+  std::vector<std::vector<Eigen::MatrixXf>> basisT;
   std::array<int, 3> of{0, 0, 0};              // plane -> distinct exemplar
   std::vector<std::vector<Layer>> layers;      // level -> pass
   std::vector<int> passCount;
@@ -273,6 +277,7 @@ struct LazySynthesizer::Impl {
       trFinest = o.maxExemplarSize ? downsampleToMaxSide(*mat.transition, o.maxExemplarSize) : *mat.transition;
     }
     ex.resize(finest.size());
+    basisT.resize(finest.size());
     for (std::size_t e = 0; e < finest.size(); ++e) {
       progress.update("lazy exemplars", double(e) / finest.size());
       std::vector<FloatImage> pyr(L), tr(trFinest ? L : 0);
@@ -296,6 +301,7 @@ struct LazySynthesizer::Impl {
           lo.buildIndex = false;
         }
         ex[e].push_back(buildExemplarLevel(pyr[l], lo));
+        basisT[e].push_back(ex[e].back().pca.basis.transpose());
         if (inherit) inheritCoherence(ex[e][l - 1], ex[e][l]);
         if (trFinest) ex[e].back().transition = tr[l].v;
         st.exemplarBytes += ex[e].back().image.v.size() * 4 + ex[e].back().projected.size() * 4 +
@@ -473,8 +479,13 @@ struct LazySynthesizer::Impl {
               for (int ch = 0; ch < C; ++ch) dst[ch] = c[ch];
             }
           }
-          E.pca.project(nb.data(), proj.data());  // (a plain dot-product loop here: 1.5x slower)
           const int D = E.pca.dims();
+          {
+            const Eigen::MatrixXf& BT = basisT[of[a]][l];
+            Eigen::Map<const Eigen::VectorXf> xv(nb.data(), BT.cols());
+            Eigen::Map<Eigen::VectorXf> yv(proj.data(), D);
+            yv.noalias() = BT * (xv - E.pca.mean);
+          }
           cands.clear();
           for (int j = -1; j <= 1; ++j)
             for (int i = -1; i <= 1; ++i) {
@@ -495,11 +506,19 @@ struct LazySynthesizer::Impl {
           for (int id : cands) {
             if (!allowed(E, E.anchorPixel[id], gs.transition, constrained)) continue;
             const float* pr = &E.projected(id, 0);
-            float d2 = 0;
-            for (int c = 0; c < D; ++c) {
+            // four partial sums (one running sum waits on its own add at every component)
+            float s4[4] = {0, 0, 0, 0};
+            int c = 0;
+            for (; c + 4 <= D; c += 4)
+              for (int u = 0; u < 4; ++u) {
+                const float df = proj[c + u] - pr[c + u];
+                s4[u] += df * df;
+              }
+            for (; c < D; ++c) {
               const float df = proj[c] - pr[c];
-              d2 += df * df;
+              s4[0] += df * df;
             }
+            const float d2 = (s4[0] + s4[1]) + (s4[2] + s4[3]);
             if (d2 < best) {
               best = d2;
               bestId = id;
@@ -517,9 +536,7 @@ struct LazySynthesizer::Impl {
         s.setBest(static_cast<int>(std::min_element(bestErr, bestErr + 3) - bestErr));
       });
     });
-    SparseMask merged = layer.computed;
-    need.forEach([&](const Index3& t) { merged.insert(t); });
-    layer.computed = std::move(merged);
+    layer.computed.unite(need);
     st.texels[l] += need.count();
     if (k > 0) st.corrections += need.count();
   }
@@ -545,8 +562,7 @@ struct LazySynthesizer::Impl {
       const BrickKey t{floorDiv(key.x, kTileBricks), floorDiv(key.y, kTileBricks), floorDiv(key.z, kTileBricks)};
       auto it = tiles.find(t);
       if (it == tiles.end()) it = tiles.emplace(t, SparseMask(B)).first;
-      forEachBit(rows, B,
-                 [&](int x, int y, int z) { it->second.insert({key.x * B + x, key.y * B + y, key.z * B + z}); });
+      it->second.insertRows(key, rows);
     }
     const double budget = o.cacheMb * 1048576.0;
     for (const auto& [t, mask] : tiles) {
@@ -633,6 +649,42 @@ std::vector<RGB8> LazySynthesizer::colours(const std::vector<Vec3>& points, cons
               static_cast<std::uint8_t>(std::lround(std::clamp(acc[2], 0.0, 255.0)))};
   });
   m.st.requested += static_cast<std::int64_t>(points.size());
+  return out;
+}
+
+Volume<RGB8> lazyCube(const GuidedMaterial& material, int size, const LazyOptions& options,
+                      const Progress& progress) {
+  if (size < 8 || size > 512) fail("--size: a lazy cube's edge must be in 8..512 texels (got {})", size);
+  if (material.transition) fail("--material: a lazy cube has no coordinates for the material's regions");
+  LazyOptions o = options;
+  o.orient = Orient::None;
+  o.validate();
+  // the guidance of a cube: one box, frame = the world axes (only its grid is read)
+  Grid g;
+  g.size = {2, 2, 2};
+  g.spacing = Vec3::Constant(size * o.pixelMm);
+  g.origin = Vec3::Zero();
+  CoordinateField field;
+  field.mask = MaskVolume(g, 1);
+  field.part = MaskVolume(g, PartLabelMap);
+  field.x2u = Volume<Vec3f>(g, Vec3f{0.5f, 0.5f, 0.5f});
+  Frames frames;
+  frames.du = Volume<Vec3f>(g, Vec3f{1.f, 0.f, 0.f});
+  frames.dv = Volume<Vec3f>(g, Vec3f{0.f, 1.f, 0.f});
+  frames.dtau = Volume<Vec3f>(g, Vec3f{0.f, 0.f, 1.f});
+  LazySynthesizer lazy(field, frames, nullptr, material, o, progress);
+  Grid cube;
+  cube.size = {size, size, size};
+  cube.spacing = Vec3::Constant(o.pixelMm);
+  cube.origin = Vec3::Zero();
+  std::vector<Vec3> points(cube.voxelCount());
+  for (std::size_t n = 0; n < points.size(); ++n) {
+    auto [i, j, k] = cube.unlinear(n);
+    points[n] = Vec3(i, j, k) * o.pixelMm;
+  }
+  const std::vector<RGB8> c = lazy.colours(points, progress);
+  Volume<RGB8> out(cube, RGB8{0, 0, 0});
+  for (std::size_t n = 0; n < points.size(); ++n) out[n] = c[n];
   return out;
 }
 

@@ -72,6 +72,8 @@ SparseMask SparseMask::dilated(int r) const {
   auto alongRows = [&](const SparseMask& in, int axis) {
     SparseMask out(B);
     for (const auto& [k, rows] : in.bricks_) {
+      // a brick's rows go to itself and its two neighbours along the axis: look each up once
+      std::vector<std::uint32_t>* dst[3] = {nullptr, nullptr, nullptr};
       for (int z = 0; z < B; ++z)
         for (int y = 0; y < B; ++y) {
           const std::uint32_t v = rows[std::size_t(z) * B + y];
@@ -79,11 +81,15 @@ SparseMask SparseMask::dilated(int r) const {
           for (int d = -r; d <= r; ++d) {
             const int c = (axis == 1 ? y : z) + d;
             const int bo = floorDiv(c, B), cl = c - bo * B;
-            BrickKey t = k;
-            if (axis == 1) t.y += bo;
-            else t.z += bo;
+            std::vector<std::uint32_t>*& to = dst[bo + 1];  // bo in -1..1 (r < B)
+            if (!to) {
+              BrickKey t = k;
+              if (axis == 1) t.y += bo;
+              else t.z += bo;
+              to = &out.rowsOf(t);
+            }
             const int yy = axis == 1 ? cl : y, zz = axis == 1 ? z : cl;
-            out.rowsOf(t)[std::size_t(zz) * B + yy] |= v;
+            (*to)[std::size_t(zz) * B + yy] |= v;
           }
         }
     }
@@ -94,8 +100,41 @@ SparseMask SparseMask::dilated(int r) const {
 
 SparseMask SparseMask::halved() const {
   SparseMask out(B_);
-  forEach([&](const Index3& t) { out.insert({floorDiv(t[0], 2), floorDiv(t[1], 2), floorDiv(t[2], 2)}); });
+  if (B_ % 2) {
+    forEach([&](const Index3& t) { out.insert({floorDiv(t[0], 2), floorDiv(t[1], 2), floorDiv(t[2], 2)}); });
+    return out;
+  }
+  // An even brick's texels halve into one half of its parent brick, floor(k / 2): x into
+  // bits (k.x mod 2) B/2 .. + B/2 (bit pairs OR-ed), rows y and z likewise.
+  const int H = B_ / 2;
+  for (const auto& kv : bricks_) {
+    const BrickKey& k = kv.first;
+    const BrickKey p{floorDiv(k.x, 2), floorDiv(k.y, 2), floorDiv(k.z, 2)};
+    const int sx = (k.x - 2 * p.x) * H, sy = (k.y - 2 * p.y) * H, sz = (k.z - 2 * p.z) * H;
+    std::vector<std::uint32_t>* dst = nullptr;
+    for (int z = 0; z < B_; ++z)
+      for (int y = 0; y < B_; ++y) {
+        const std::uint32_t v = kv.second[std::size_t(z) * B_ + y];
+        if (!v) continue;
+        const std::uint32_t pairs = v | (v >> 1);
+        std::uint32_t c = 0;
+        for (int b = 0; b < H; ++b) c |= ((pairs >> (2 * b)) & 1u) << b;
+        if (!dst) dst = &out.rowsOf(p);
+        (*dst)[std::size_t(sz + z / 2) * B_ + (sy + y / 2)] |= c << sx;
+      }
+  }
   return out;
+}
+
+void SparseMask::unite(const SparseMask& other) {
+  if (other.B_ != B_) fail("lazy synthesis: masks of different brick sizes");
+  for (const auto& kv : other.bricks_) insertRows(kv.first, kv.second);
+}
+
+void SparseMask::insertRows(const BrickKey& key, const std::vector<std::uint32_t>& rows) {
+  if (rows.size() != std::size_t(B_) * B_) fail("lazy synthesis: a brick of {} rows (brick size {})", rows.size(), B_);
+  std::vector<std::uint32_t>& own = rowsOf(key);
+  for (std::size_t i = 0; i < rows.size(); ++i) own[i] |= rows[i];
 }
 
 SparseMask SparseMask::minus(const SparseMask& other) const {

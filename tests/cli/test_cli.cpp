@@ -1244,3 +1244,40 @@ TEST_F(Cli, SynthLazyDrawsTheStructuresCutsAtTheTexturesOwnScale) {
                              out.string(), "--quiet"}),
                      {"--cut-size", "--lazy"}, out);
 }
+
+TEST_F(Cli, SynthLazyWithoutCoordsWritesACubeFromTheLazyEngine) {
+  // --lazy without --coords: a --size cube of finest-level texels (synth::lazyCube), on a
+  // grid of --pixel-mm voxels; the same seed gives the same bytes at 1 and 2 threads; the
+  // stripes of an exemplar given for the slices orthogonal to z run along x there
+  writeGuidedExemplars(dir_);
+  Result r = anatex({"synth", "--lazy", "--exemplar", "stripes.png", "--size", "24", "--pixel-mm", "0.5", "--threads",
+                     "1", "--out", "a", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  r = anatex({"synth", "--lazy", "--exemplar", "stripes.png", "--size", "24", "--pixel-mm", "0.5", "--threads", "2",
+              "--out", "b", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  EXPECT_EQ(readText(dir_ / "a" / "solid.nii.gz"), readText(dir_ / "b" / "solid.nii.gz"));
+  const anatex::Volume<anatex::RGB8> v = anatex::readImage<anatex::RGB8>(dir_ / "a" / "solid.nii.gz");
+  EXPECT_EQ(v.grid.size, (anatex::Index3{24, 24, 24}));
+  EXPECT_NEAR(v.grid.spacing[0], 0.5, 1e-6);
+  // stripes along image x: in a z slice, neighbours along x differ less than along y
+  double dx = 0, dy = 0;
+  const int k = 12;
+  for (int j = 0; j + 1 < 24; ++j)
+    for (int i = 0; i + 1 < 24; ++i) {
+      dx += std::abs(int(v.at(i + 1, j, k)[0]) - int(v.at(i, j, k)[0]));
+      dy += std::abs(int(v.at(i, j + 1, k)[0]) - int(v.at(i, j, k)[0]));
+    }
+  EXPECT_LT(dx, 0.6 * dy) << "stripes should run along x in the z slices";
+  const json rep = readReport(dir_ / "a" / "report.json");
+  EXPECT_TRUE(rep["parameters"]["lazy"].get<bool>());
+  const fs::path out = preparedOut();
+  expectCleanFailure(anatex({"synth", "--lazy", "--exemplar", "stripes.png", "--size", "4", "--out", out.string(),
+                             "--quiet"}),
+                     {"--size"}, out);
+  expectCleanFailure(anatex({"synth", "--lazy", "--exemplar", "stripes.png", "--periodic", "--out", out.string(),
+                             "--quiet"}),
+                     {"--periodic"}, out);
+  expectCleanFailure(anatex({"synth", "--lazy", "--exemplar-x", "stripes.png", "--out", out.string(), "--quiet"}),
+                     {"--exemplar", "y"}, out);
+}

@@ -74,8 +74,8 @@ std::vector<Vec3> planePoints(const Vec3& centre, const Vec3& e1, const Vec3& e2
 
 }  // namespace
 
-TEST(SparseMask, DilationHalvingAndDifferenceMatchBruteForce) {
-  for (int B : {4, 8}) {
+TEST(SparseMask, DilationHalvingDifferenceAndUnionMatchBruteForce) {
+  for (int B : {4, 5, 8}) {  // 5: the odd brick's texel-wise halving
     synth::SparseMask m(B);
     std::set<std::array<int, 3>> pts;
     for (int i = 0; i < 40; ++i) {
@@ -102,6 +102,9 @@ TEST(SparseMask, DilationHalvingAndDifferenceMatchBruteForce) {
     for (const auto& p : toSet(m.dilated(1)))
       if (!pts.count(p)) diff.insert(p);
     EXPECT_EQ(toSet(d), diff);
+    synth::SparseMask u = d;
+    u.unite(m);
+    EXPECT_EQ(toSet(u), toSet(m.dilated(1)));
   }
   EXPECT_THROW(synth::SparseMask(1), Error);
 }

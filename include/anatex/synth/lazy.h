@@ -156,4 +156,14 @@ class LazySynthesizer {
   std::unique_ptr<Impl> impl_;
 };
 
+// An unguided cube from the lazy engine, to compare with the dense engine's cubes
+// (`anatex synth --lazy --size N` without --coords; `anatex metrics` judges it, and
+// bench_lazy_cubes): size^3 texels of the finest level with the world axes as frame
+// (Orient::None whatever options.orient says), texel (i, j, k) at world (i, j, k) *
+// pixelMm, the grid's origin 0. The slices orthogonal to x take `material.across`, to y
+// `along`, to z `sheet` (each `along` where not given), oriented as in synth.h. size in
+// 8..512; material regions (a transition image) are refused: a cube has no field.
+Volume<RGB8> lazyCube(const GuidedMaterial& material, int size, const LazyOptions& options,
+                      const Progress& progress = {});
+
 }  // namespace anatex::synth

@@ -50,10 +50,15 @@ class SparseMask {
   // Every texel within Chebyshev distance r of a texel of the set (a box dilation, done
   // per axis on the bit rows); r in [0, B).
   SparseMask dilated(int r) const;
-  // The texels floor(t / 2) (the parents one pyramid level coarser), same brick size.
+  // The texels floor(t / 2) (the parents one pyramid level coarser), same brick size
+  // (row-wise for an even brick size).
   SparseMask halved() const;
   // This set minus `other` (same brick size).
   SparseMask minus(const SparseMask& other) const;
+  // Adds every texel of `other` (same brick size), brick by brick.
+  void unite(const SparseMask& other);
+  // Adds the set bits of one brick's rows (rows[z * B + y], bit x).
+  void insertRows(const BrickKey& key, const std::vector<std::uint32_t>& rows);
   void forEach(const std::function<void(const Index3&)>& f) const;
   // The bricks and their rows, for callers that work brick by brick.
   const std::map<BrickKey, std::vector<std::uint32_t>>& bricks() const { return bricks_; }
