@@ -27,16 +27,21 @@ json generated(const char* kind, RGB8 colour, double period, std::uint64_t seed)
 json shapeMaterial(const std::string& shape, std::uint64_t seed) {
   if (shape == "scm")
     return {{"exemplar", generated("stripes", {196, 84, 74}, 8, seed)},
-            {"exemplar_across", generated("blobs", {205, 95, 85}, 9, seed + 1)}};
+            {"exemplar_across", generated("blobs", {205, 95, 85}, 9, seed + 1)},
+            {"pixel_mm", kNeckPixelMm[0]}};
   if (shape == "mandible")
-    return {{"regions",
+    return {{"pixel_mm", kNeckPixelMm[1]},
+            {"regions",
              {{"axis", "tau"},
               {"thresholds", {0.5, 0.7}},
               {"exemplars",
                {generated("blobs", {186, 72, 60}, 9, seed + 2),         // marrow
                 generated("blobs", {222, 176, 142}, 5, seed + 4),       // inner bone
                 generated("stripes", {238, 226, 198}, 4, seed + 5)}}}}};  // cortical lamellae
-  if (shape == "thyroid") return {{"exemplar", generated("blobs", {200, 120, 130}, 10, seed + 3)}, {"orient", "none"}};
+  if (shape == "thyroid")
+    return {{"exemplar", generated("blobs", {200, 120, 130}, 10, seed + 3)},
+            {"orient", "none"},
+            {"pixel_mm", kNeckPixelMm[2]}};
   fail("neck scene: no material for the phantom shape \"{}\"", shape);
 }
 

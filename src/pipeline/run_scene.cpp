@@ -213,13 +213,21 @@ void computeStructure(Run& run, std::size_t s, const std::string& key, Structure
   json& fig = run.report.figures()[S.name];
   fig = structureFigures(R, tex, m);
   if (S.material.pixelMm) {
+    // generated exemplars are drawn larger for the lazy engine (the dense one's
+    // exemplar_size keeps its cost down; the lazy engine's cost does not grow with the
+    // exemplar, and a larger one has more variety and a deeper pyramid, whose coarse
+    // levels carry the dependency cones at fewer texels); image files are as they are
+    synth::GuidedOptions lgo = go;
+    const StructureMaterial lm =
+        sceneMaterial(S.material, std::max(run.scene.exemplarSize, kLazyGeneratedExemplarSize), run.seed, s,
+                      R.coords.regions, R.coords.field.mask, lgo, run.scene.file.string());
     synth::LazyOptions lo;
     lo.pixelMm = *S.material.pixelMm;
     lo.seed = go.synth.seed;
     lo.orient = go.orient;
     lo.colourTransfer = go.colourTransfer;
     R.lazy = run.report.stage(S.name + ": lazy exemplars", [&] {
-      return std::make_unique<synth::LazySynthesizer>(R.coords.field, R.coords.frames, m.transitionField(), m.material,
+      return std::make_unique<synth::LazySynthesizer>(R.coords.field, R.coords.frames, lm.transitionField(), lm.material,
                                                       lo, run.progress);
     });
     R.source = std::make_unique<LazyTextureSource>(*R.lazy);

@@ -214,7 +214,10 @@ struct LazySynthesizer::Impl {
     threshold = mat.transitionThreshold;
     N = o.taps;
     half = N / 2;
-    r = static_cast<int>(std::lround(half * std::sqrt(2.0)));
+    // the taps' reach: N/2 along the world axes (Orient::None), else up to N/2 sqrt 2 (a
+    // frame turned by 45 degrees in the plane); a smaller cone computes fewer texels, the
+    // same values
+    r = o.orient == Orient::None ? half : static_cast<int>(std::lround(half * std::sqrt(2.0)));
     // the exemplars: along, across and sheet recoloured to along (section 5.4)
     std::vector<Image2D> images{mat.along};
     of = {0, 0, 0};

@@ -11,6 +11,14 @@
 
 namespace anatex::pipeline {
 
+// The side (px) at which `anatex run` draws a lazy structure's generated exemplars (at
+// least the scene's exemplar_size; image files stay as they are). The dense engine's
+// exemplar_size (64 by default) bounds its cost; the lazy engine's cost barely grows with
+// the exemplar, and a larger one has more variety and a deeper pyramid, whose coarse
+// levels carry the dependency cones with fewer texels (the demo's cuts and cutaway at
+// 256 px: 32 s with 64 px exemplars, see docs/synthesis.md).
+inline constexpr int kLazyGeneratedExemplarSize = 256;
+
 // Each image asks once for all its points; the intermediate passes of one image are of
 // little use to the next (a cut along and one through share a line), so after every
 // call only the final passes stay (LazySynthesizer::trim). The engine must outlive it.

@@ -19,13 +19,16 @@
 //        seed + 4), ivory cortical lamellae along the bone (stripes 4, [238, 226, 198],
 //        seed + 5);
 //      thyroid: gland cells (blobs 10, [200, 120, 130], seed + 3), orient "none";
-//  * render: the default cuts (along, through; a quarter of the spacing per pixel, 12 mm
-//    margin) and a 512 x 512 cutaway from azimuth 25, elevation 20, zoom 1.3, cutting the
-//    front-left quarter of the neck (through the left scm and the thyroid) out as a
-//    wedge: planes through (0, -6, -10) mm with normals (0, -1, 0) and (1, 0, 0); CT faces
-//    at opacity 0.35; labels (scm_left "sternocleidomastoid (left)", scm_right
-//    "sternocleidomastoid (right)", thyroid "thyroid gland", the mandible by its name)
-//    and a scale bar.
+//    each drawn at its own scale by the lazy engine (material.pixel_mm, kNeckPixelMm:
+//    scm 0.15 mm, mandible 0.1, thyroid 0.15 per exemplar pixel; the voxel textures are
+//    still made, for the exports and the viewer);
+//  * render: the default cuts (along, through) and the cutaway, `pictureSize` px (2048:
+//    print size), from azimuth 25, elevation 20, zoom 1.3, cutting the front-left quarter
+//    of the neck (through the left scm and the thyroid) out as a wedge: planes through
+//    (0, -6, -10) mm with normals (0, -1, 0) and (1, 0, 0); the CT in the "skin" preset,
+//    its faces at opacity 0.35; labels (scm_left "sternocleidomastoid (left)", scm_right
+//    "sternocleidomastoid (right)", thyroid "thyroid gland", the mandible by its name), a
+//    scale bar and the plate of scm_left (the paper's figures 10-12 side by side).
 // Throws anatex::Error naming --spacing unless spacing is in [0.25, 4] mm.
 #include <cstdint>
 
@@ -36,6 +39,10 @@ namespace anatex::pipeline {
 
 // The name of the built-in scene (Scene::file, the report's "scene" parameter).
 inline constexpr const char* kNeckSceneName = "built-in neck scene";
+
+// The demo's texture scales, mm per exemplar pixel: scm, mandible, thyroid (a muscle's
+// fibres about 1.2 mm apart, the cortical lamellae 0.4 mm, gland follicles 1.5 mm).
+inline constexpr double kNeckPixelMm[3] = {0.15, 0.1, 0.15};
 
 // `pictureSize` (64..4096 px) is the cutaway's width and height and the cuts' long side
 // (render.size, render.cut_size): 2048, print size, unless a caller (a test) asks for less.

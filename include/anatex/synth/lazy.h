@@ -38,7 +38,8 @@
 //     (the transition field sampled trilinearly). The nearest wins; on ties, the first.
 //   Passes: `coarsePasses` on level 0, `finestPasses` on the finest, `passes` between.
 // Dependency cone. A texel of pass k reads pass k-1 within Chebyshev radius
-// r = round(N/2 sqrt 2) (the rotated taps), pass 0 reads its parent; so a request computes,
+// r = round(N/2 sqrt 2) (the rotated taps; N/2 with Orient::None, whose taps stay on the
+// world axes), pass 0 reads its parent; so a request computes,
 // level by level, the requested texels dilated by r per pass, halved per level.
 // Consistency: a texel's value is a pure function of its position, the guidance and the
 // options: it does not depend on which request computed it, on their order, on the
