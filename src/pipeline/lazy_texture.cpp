@@ -1,5 +1,8 @@
 #include "anatex/pipeline/lazy_texture.h"
 
+#include "anatex/core/error.h"
+#include "anatex/synth/guided_metrics.h"
+
 namespace anatex::pipeline {
 
 std::vector<RGB8> LazyTextureSource::colours(const std::vector<Vec3>& points, const Progress& progress) {
@@ -20,6 +23,40 @@ nlohmann::json lazyFigures(const synth::LazySynthesizer& lazy) {
           {"cache_releases", st.releases},
           {"exemplar_mb", st.exemplarBytes / 1048576.0},
           {"exemplar_size", st.exemplarSize}};
+}
+
+nlohmann::json lazyRegionFigures(synth::LazySynthesizer& lazy, const synth::RegionAtlas& atlas,
+                                 const MaskVolume& regions, const Volume<float>& st, int stride,
+                                 const Progress& progress) {
+  if (stride < 1) fail("lazy region figures: stride {} must be at least 1", stride);
+  const Grid& g = regions.grid;
+  MaskVolume sampled(g, 0);
+  std::vector<Vec3> points;
+  std::vector<std::size_t> at;
+  for (int k = 0; k < g.size[2]; k += stride)
+    for (int j = 0; j < g.size[1]; j += stride)
+      for (int i = 0; i < g.size[0]; i += stride) {
+        const std::size_t n = g.linear(i, j, k);
+        if (regions[n] < 1 || regions[n] > atlas.regions) continue;
+        sampled[n] = regions[n];
+        points.push_back(g.indexToWorld(i, j, k));
+        at.push_back(n);
+      }
+  const std::vector<RGB8> c = lazy.colours(points, progress);
+  lazy.trim();
+  Volume<RGB8> texture(g, RGB8{0, 0, 0});
+  for (std::size_t p = 0; p < at.size(); ++p) texture[at[p]] = c[p];
+  const auto expected = atlas.expectedColours();
+  const auto fidelity = synth::regionFidelity(texture, sampled, expected);
+  const auto deep = synth::regionFidelity(texture, synth::regionsOutsideBands(sampled, st, atlas.regions), expected);
+  std::vector<std::size_t> voxels(atlas.regions, 0);
+  for (std::size_t n = 0; n < sampled.size(); ++n)
+    if (sampled[n]) ++voxels[sampled[n] - 1];
+  nlohmann::json list = nlohmann::json::array();
+  for (int q = 0; q < atlas.regions; ++q)
+    list.push_back({{"region", q + 1}, {"voxels", voxels[q]}, {"fidelity", fidelity[q]},
+                    {"fidelity_outside_bands", deep[q]}});
+  return list;
 }
 
 }  // namespace anatex::pipeline

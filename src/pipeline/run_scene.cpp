@@ -44,6 +44,7 @@ struct Structure {
   // material.pixel_mm: the texture at its own scale, drawn by the cuts (never cached)
   std::unique_ptr<synth::LazySynthesizer> lazy;
   std::unique_ptr<TextureSource> source;
+  std::optional<synth::RegionAtlas> lazyAtlas;  // a lazy structure's regions (its figures)
   const MaskVolume& mask() const { return cachedMask.size() ? cachedMask : coords.field.mask; }
 };
 
@@ -231,6 +232,7 @@ void computeStructure(Run& run, std::size_t s, const std::string& key, Structure
                                                       lo, run.progress);
     });
     R.source = std::make_unique<LazyTextureSource>(*R.lazy);
+    R.lazyAtlas = lm.atlas;
   }
   run.report.stage(S.name + ": write", [&] { writeExports(run, R, m, model, key, fig); });
 }
@@ -414,7 +416,13 @@ void runScene(const Scene& scene, const RunOptions& options, Report& report, Out
   }
   for (const auto& R : done)
     if (R->lazy) {  // what the cuts and the cutaway asked of the lazy engine
-      report.figures()[R->spec->name]["lazy"] = lazyFigures(*R->lazy);
+      json& lf = report.figures()[R->spec->name]["lazy"];
+      lf = lazyFigures(*R->lazy);
+      if (R->lazyAtlas)  // then its regions' fidelity, at every fourth voxel per axis
+        lf["regions"] = report.stage(R->spec->name + ": lazy regions", [&] {
+          return lazyRegionFigures(*R->lazy, *R->lazyAtlas, R->coords.regions.regions, R->coords.regions.transition,
+                                   4, run.progress);
+        });
     }
   if (run.ct) report.stage("write ct", [&] { writeImage(out.path("ct.nii.gz"), *run.ct); });
   writeJson(out.path("scene.json"), writtenScene(scene));

@@ -241,6 +241,13 @@ TEST(DemoAndRun, TheDemosSceneFileGivesTheSameTextures) {
     EXPECT_EQ(demo["figures"][name]["orientation"], run["figures"][name]["orientation"]);
   }
   EXPECT_EQ(demo["figures"]["mandible"]["regions"], run["figures"]["mandible"]["regions"]);
+  // the demo draws its textures at their own scale; the lazy mandible keeps its regions
+  // (pipeline::lazyRegionFigures: the marrow's fidelity measured 0.96 at 0.75 mm)
+  const json& lazyRegions = demo["figures"]["mandible"]["lazy"]["regions"];
+  ASSERT_EQ(lazyRegions.size(), 3u);
+  for (const json& r : lazyRegions) EXPECT_GT(r["voxels"].get<int>(), 0);
+  EXPECT_GT(lazyRegions[0]["fidelity"].get<double>(), 0.8);
+  EXPECT_EQ(lazyRegions, run["figures"]["mandible"]["lazy"]["regions"]);
   // the cutaway is labelled, every structure, with a scale bar, in both
   for (const json* r : {&demo, &run}) {
     EXPECT_EQ((*r)["figures"]["cutaway"]["labels"], 4);

@@ -8,6 +8,7 @@
 
 #include "anatex/render/scene.h"
 #include "anatex/synth/lazy.h"
+#include "anatex/synth/material.h"
 
 namespace anatex::pipeline {
 
@@ -35,5 +36,16 @@ class LazyTextureSource : public TextureSource {
 // ones too), "corrections", "cache_mb", "peak_cache_mb", "cache_releases", "exemplar_mb",
 // "exemplar_size"}: report.json's figures.NAME.lazy.
 nlohmann::json lazyFigures(const synth::LazySynthesizer& lazy);
+
+// The lazy texture's region fidelity, judged as addRegionFigures (pipeline/figures.h)
+// judges a voxel texture: the engine's colours at the centres of every `stride`-th voxel
+// per axis of `regions` (region labels 1..R, 0 outside), then per region r
+// {region, voxels (those sampled), fidelity, fidelity_outside_bands} against the atlas
+// tiles' colours (synth::regionFidelity; the bands of the transition field `st`,
+// synth::regionsOutsideBands). The samples' texels are computed (their cones), then the
+// engine is trimmed. stride >= 1.
+nlohmann::json lazyRegionFigures(synth::LazySynthesizer& lazy, const synth::RegionAtlas& atlas,
+                                 const MaskVolume& regions, const Volume<float>& st, int stride = 2,
+                                 const Progress& progress = {});
 
 }  // namespace anatex::pipeline
