@@ -58,9 +58,16 @@ foreach(stage ${ANATEX_STAGES})
   list(APPEND ANATEX_SOURCES ${stage_sources})
 endforeach()
 add_library(anatex STATIC ${ANATEX_SOURCES})
+# OpenVDB (io/vdb_io.cpp only): Debian's FindOpenVDB.cmake asks for Boost components the
+# package does not depend on, so the library is found directly; its headers need Boost's.
+find_library(OPENVDB_LIBRARY openvdb REQUIRED)
+find_path(OPENVDB_INCLUDE_DIR openvdb/openvdb.h REQUIRED)  # (in /usr/include: no -I needed)
+find_library(IMATH_LIBRARY NAMES Imath-3_1 Imath REQUIRED)
+find_package(TBB REQUIRED)
 target_include_directories(anatex PUBLIC ${CMAKE_SOURCE_DIR}/include)
 target_link_libraries(anatex PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json fmt::fmt
-                      PRIVATE spdlog::spdlog nanoflann::nanoflann PkgConfig::STB ZLIB::ZLIB ${ITK_LIBRARIES})
+                      PRIVATE spdlog::spdlog nanoflann::nanoflann PkgConfig::STB ZLIB::ZLIB ${ITK_LIBRARIES}
+                              ${OPENVDB_LIBRARY} ${IMATH_LIBRARY} TBB::tbb)
 target_compile_options(anatex PRIVATE -Wall -Wextra -Wno-unused-parameter)
 target_compile_definitions(anatex PUBLIC ANATEX_VERSION="${PROJECT_VERSION}")
 

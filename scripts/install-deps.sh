@@ -14,9 +14,12 @@ PKGS=(
   fonts-dejavu-core
   libgtest-dev googletest libtinyxml2-dev
   snakemake
+  libopenvdb-dev libboost-dev libboost-iostreams-dev
 )
 # snakemake: the workflow engine of `anatex cohort` (its Snakefile runs one job per case);
 # libtinyxml2-dev: the test of `anatex slicer --xml` parses the module description with it.
+# libopenvdb-dev: the lazy engine's sparse export (io/vdb_io.h); OpenVDB 10's headers
+# include Boost's, which Debian's package does not depend on: libboost-dev, -iostreams-dev.
 # Groups selected by environment variables:
 #   ANATEX_WITH_VIEWER=0  skip Chromium and Node/npm (the web viewer `anatex view` and
 #                         its headless test, which then skips); on by default

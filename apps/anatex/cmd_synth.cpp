@@ -17,6 +17,7 @@
 #include "anatex/io/png_io.h"
 #include "anatex/io/report.h"
 #include "anatex/pipeline/figures.h"
+#include "anatex/io/vdb_io.h"
 #include "anatex/pipeline/lazy_texture.h"
 #include "anatex/pipeline/material.h"
 #include "anatex/render/boundary.h"
@@ -52,6 +53,7 @@ struct SynthCli {
   float transitionThreshold = 0.25f;
   std::string material;  // --material FILE.json: one exemplar per region (synth/material.h)
   bool lazy = false;      // --lazy: cuts from the lazy engine (synth/lazy.h)
+  bool vdb = false;       // --vdb (with --lazy --coords): texels.vdb, the texels the cuts computed
   double pixelMm = 0.2;   // --pixel-mm
   int cutSize = 1024;     // --cut-size
   int rotate = 0;         // --exemplar-rotate (guided modes, --exemplar only)
@@ -181,6 +183,12 @@ void runLazy(SynthCli& a) {
     report.stage("write", [&] { writePng(out.path(std::string("cut-") + kind + ".png"), img); });
   }
   report.figures()["lazy"] = pipeline::lazyFigures(*lazy);
+  if (a.vdb)
+    report.stage("write vdb", [&] {
+      const SparseColours t = pipeline::lazyTexels(*lazy, cd.field.mask);
+      writeVdb(out.path("texels.vdb"), t);
+      report.figures()["lazy"]["vdb_texels"] = t.texels.size();
+    });
   report.write(out.path("report.json"));
   out.commit();
   info(a.common, fmt::format("anatex synth --lazy: cuts along and through at {} mm per exemplar pixel -> {}", a.pixelMm,
@@ -195,7 +203,7 @@ void runLazyCube(SynthCli& a) {
   if (!a.exemplarAcross.empty() || !a.exemplarSheet.empty() || !a.material.empty())
     fail("{}: guided mode only (with --coords); a lazy cube takes --exemplar or --exemplar-x/-y/-z",
          !a.material.empty() ? "--material" : (a.exemplarAcross.empty() ? "--exemplar-sheet" : "--exemplar-across"));
-  if (a.given("--cut-size")) fail("--cut-size: with --lazy --coords (the cuts through a structure)");
+  if (a.given("--cut-size") || a.vdb) fail("--cut-size, --vdb: with --lazy --coords (the cuts through a structure)");
   for (const char* f : {"--periodic", "--schedule", "--levels", "--iterations", "--solver", "--feature", "--axes",
                         "--exemplar-size", "--taps", "--band-transfer"})
     if (a.given(f)) fail("{}: an option of the dense engine; the lazy cube takes --size, --pixel-mm, --seed", f);
@@ -409,7 +417,7 @@ void run(SynthCli& a) {
   if (a.sizeGiven) fail("--size: cube mode only (with --coords the structure's box sets the size)");
   if (!a.iterations.empty()) a.o.iterations = a.iterations;
   if (a.lazy) return runLazy(a);
-  if (a.given("--pixel-mm") || a.given("--cut-size")) fail("--pixel-mm, --cut-size: with --lazy only");
+  if (a.given("--pixel-mm") || a.given("--cut-size") || a.vdb) fail("--pixel-mm, --cut-size, --vdb: with --lazy only");
   runGuided(a);
 }
 
@@ -495,6 +503,9 @@ void registerSynth(CLI::App& app) {
                 "the structure (cut-along.png, cut-through.png; synth/lazy.h); without --coords, a --size cube "
                 "from the lazy engine (solid.nii.gz), to compare with the dense engine");
   sub->add_option("--pixel-mm", a->pixelMm, "With --lazy: mm per exemplar pixel")->capture_default_str();
+  sub->add_flag("--vdb", a->vdb,
+                "With --lazy --coords: also texels.vdb, the texels the cuts computed inside the structure, as a "
+                "sparse OpenVDB volume (grids Cd and density; Blender, Houdini, ParaView)");
   sub->add_option("--cut-size", a->cutSize, "With --lazy: the cuts' long side in pixels")->capture_default_str();
   // --help sections: what most runs need first, the engine (docs/synthesis.md), the guided mode.
   const std::pair<const char*, std::vector<const char*>> groups[] = {
@@ -506,7 +517,8 @@ void registerSynth(CLI::App& app) {
         "--band-transfer", "--symmetric-footprint", "--falloff"}},
       {"Guided mode (--coords)",
        {"--coords", "--exemplar-across", "--exemplar-sheet", "--material", "--orient", "--init", "--model-scale",
-        "--no-colour-transfer", "--across-weight", "--exemplar-rotate", "--lazy", "--pixel-mm", "--cut-size"}}};
+        "--no-colour-transfer", "--across-weight", "--exemplar-rotate", "--lazy", "--pixel-mm", "--cut-size",
+        "--vdb"}}};
   for (const auto& [name, flags] : groups)
     for (const char* f : flags) sub->get_option(f)->group(name);
   a->app = sub;

@@ -442,6 +442,42 @@ bool isVolumePath(const fs::path& path) {
 }
 
 namespace {
+// The most voxel-data bytes a NRRD file with attached data can hold: its bytes after the
+// header's blank line, times what its encoding can expand to (raw 1, hex 1/2, text a
+// value per character at most, gzip 1032 deflate's limit, rounded up); none (-1) for
+// detached data (a .nhdr, "data file:") and bzip2, whose expansion has no useful bound.
+// (A 390-byte gzip NRRD announced 8 GB, which ITK allocated before it read a byte: the
+// nrrd fuzzer.)
+double nrrdDataBound(const fs::path& path, double componentSize) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return -1;
+  std::string line, encoding;
+  std::size_t headerBytes = 0;
+  bool detached = false;
+  while (std::getline(in, line)) {
+    headerBytes += line.size() + 1;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) break;  // the header's end
+    const auto colon = line.find(':');
+    if (colon == std::string::npos) continue;
+    std::string key = line.substr(0, colon), value = line.substr(colon + 1);
+    for (char& c : key) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    value.erase(0, value.find_first_not_of(" \t"));
+    if (key == "data file" || key == "datafile") detached = true;
+    if (key == "encoding") encoding = value;
+  }
+  if (detached || path.extension() == ".nhdr") return -1;
+  std::error_code ec;
+  const auto size = fs::file_size(path, ec);
+  if (ec) return -1;
+  const double payload = size > headerBytes ? static_cast<double>(size - headerBytes) : 0.0;
+  if (encoding == "raw") return payload;
+  if (encoding == "hex") return payload / 2;
+  if (encoding == "ascii" || encoding == "text" || encoding == "txt") return payload * componentSize;
+  if (encoding == "gzip" || encoding == "gz") return payload * 1100 + 65536;
+  return -1;
+}
+
 // The reader of a volume file, chosen by its name (isVolumePath's endings), never by its
 // bytes: ITK's factory asks every reader whether it can read the file, and some read it
 // to answer (GDCM failed an assert on bytes named .nrrd, ITK's PNG reader aborted on a
@@ -508,6 +544,12 @@ ImageInfo readImageInfo(const fs::path& path) {
   if (available > 0 && announced > available)
     fail("{}: the header announces {:.4g} voxels ({} of voxel data), more than the {} of memory available", file,
          voxels, bytesText(announced), bytesText(available));
+  if (ioName == "NrrdImageIO") {
+    const double bound = nrrdDataBound(path, static_cast<double>(io->GetComponentSize()));
+    if (bound >= 0 && announced > bound)
+      fail("{}: corrupt file: the header announces {} of voxel data, but the bytes after it hold at most {}", file,
+           bytesText(announced), bytesText(bound));
+  }
   ImageInfo info;
   info.components = static_cast<int>(io->GetNumberOfComponents());
   info.componentType = itk::ImageIOBase::GetComponentTypeAsString(io->GetComponentType());

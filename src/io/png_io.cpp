@@ -27,7 +27,8 @@ namespace {
 
 // The file's bytes, with a PNG's empty IDAT chunks left out. They carry no data (the PNG
 // specification allows them), and stb_image passes a null pointer to memcpy for one that
-// comes first (undefined behaviour, UBSan: the png fuzzer).
+// comes first (undefined behaviour, UBSan: the png fuzzer). A chunk that runs past the end
+// of the file is refused.
 std::vector<unsigned char> imageBytes(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) fail("{}: cannot open for reading", path.string());
@@ -40,7 +41,12 @@ std::vector<unsigned char> imageBytes(const std::filesystem::path& path) {
     const std::size_t length = (std::size_t{bytes[at]} << 24) | (std::size_t{bytes[at + 1]} << 16) |
                                (std::size_t{bytes[at + 2]} << 8) | bytes[at + 3];
     const bool emptyData = length == 0 && std::memcmp(bytes.data() + at + 4, "IDAT", 4) == 0;
-    const std::size_t end = length > bytes.size() - at - 12 ? bytes.size() : at + 12 + length;
+    // a chunk longer than the rest of the file: stb_image grows its buffer to the declared
+    // length before it reads (a 105-byte PNG asked for 3.6 GB: the png fuzzer)
+    if (length > bytes.size() - at - 12)
+      fail("{}: corrupt PNG: the chunk at byte {} declares {} bytes, more than the {} left in the file",
+           path.string(), at, length, bytes.size() - at - 12);
+    const std::size_t end = at + 12 + length;
     if (!emptyData) out.insert(out.end(), bytes.begin() + static_cast<std::ptrdiff_t>(at),
                                bytes.begin() + static_cast<std::ptrdiff_t>(end));
     at = end;

@@ -1,5 +1,7 @@
 #include "anatex/pipeline/lazy_texture.h"
 
+#include <cmath>
+
 #include "anatex/core/error.h"
 #include "anatex/synth/guided_metrics.h"
 
@@ -33,15 +35,18 @@ nlohmann::json lazyRegionFigures(synth::LazySynthesizer& lazy, const synth::Regi
   MaskVolume sampled(g, 0);
   std::vector<Vec3> points;
   std::vector<std::size_t> at;
-  for (int k = 0; k < g.size[2]; k += stride)
-    for (int j = 0; j < g.size[1]; j += stride)
-      for (int i = 0; i < g.size[0]; i += stride) {
-        const std::size_t n = g.linear(i, j, k);
-        if (regions[n] < 1 || regions[n] > atlas.regions) continue;
-        sampled[n] = regions[n];
-        points.push_back(g.indexToWorld(i, j, k));
-        at.push_back(n);
-      }
+  // every stride^3-th voxel of each region in scan order: thin regions (a cortical
+  // layer a voxel or two thick) keep their share of the samples
+  const std::size_t every = std::size_t(stride) * stride * stride;
+  std::vector<std::size_t> seen(atlas.regions, 0);
+  for (std::size_t n = 0; n < regions.size(); ++n) {
+    const int r = regions[n];
+    if (r < 1 || r > atlas.regions || seen[r - 1]++ % every) continue;
+    sampled[n] = static_cast<std::uint8_t>(r);
+    auto [i, j, k] = g.unlinear(n);
+    points.push_back(g.indexToWorld(i, j, k));
+    at.push_back(n);
+  }
   const std::vector<RGB8> c = lazy.colours(points, progress);
   lazy.trim();
   Volume<RGB8> texture(g, RGB8{0, 0, 0});
@@ -57,6 +62,21 @@ nlohmann::json lazyRegionFigures(synth::LazySynthesizer& lazy, const synth::Regi
     list.push_back({{"region", q + 1}, {"voxels", voxels[q]}, {"fidelity", fidelity[q]},
                     {"fidelity_outside_bands", deep[q]}});
   return list;
+}
+
+SparseColours lazyTexels(const synth::LazySynthesizer& lazy, const MaskVolume& mask) {
+  SparseColours out;
+  out.spacing = lazy.options().pixelMm;
+  const Grid& g = mask.grid;
+  lazy.forEachTexel([&](const Index3& t, const RGB8& c) {
+    const Vec3 ijk = g.worldToIndex(Vec3(t[0], t[1], t[2]) * out.spacing);
+    const int i = static_cast<int>(std::lround(ijk[0])), j = static_cast<int>(std::lround(ijk[1])),
+              k = static_cast<int>(std::lround(ijk[2]));
+    if (!g.contains(i, j, k) || !mask.at(i, j, k)) return;
+    out.texels.push_back(t);
+    out.colours.push_back(c);
+  });
+  return out;
 }
 
 }  // namespace anatex::pipeline

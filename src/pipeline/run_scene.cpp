@@ -418,10 +418,16 @@ void runScene(const Scene& scene, const RunOptions& options, Report& report, Out
     if (R->lazy) {  // what the cuts and the cutaway asked of the lazy engine
       json& lf = report.figures()[R->spec->name]["lazy"];
       lf = lazyFigures(*R->lazy);
-      if (R->lazyAtlas)  // then its regions' fidelity, at every fourth voxel per axis
+      if (R->lazyAtlas)  // then its regions' fidelity, at one voxel in 64 of each region
         lf["regions"] = report.stage(R->spec->name + ": lazy regions", [&] {
           return lazyRegionFigures(*R->lazy, *R->lazyAtlas, R->coords.regions.regions, R->coords.regions.transition,
                                    4, run.progress);
+        });
+      if (scene.exports.vdb)  // the texels the pictures looked at, as a sparse volume
+        report.stage(R->spec->name + ": write vdb", [&] {
+          const SparseColours t = lazyTexels(*R->lazy, R->mask());
+          writeVdb(out.path(R->spec->name + "/texels.vdb"), t);
+          lf["vdb_texels"] = t.texels.size();
         });
     }
   if (run.ct) report.stage("write ct", [&] { writeImage(out.path("ct.nii.gz"), *run.ct); });

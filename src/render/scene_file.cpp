@@ -358,7 +358,7 @@ SceneRender parseRender(const Ctx& c, const json& j) {
 
 SceneExports parseExports(const Ctx& c, const json& j) {
   if (!j.is_array())
-    c.bad("exports", "expected a list of \"frames\", \"transition\", \"streamlines\", got " + typeName(j));
+    c.bad("exports", "expected a list of \"frames\", \"transition\", \"streamlines\", \"vdb\", got " + typeName(j));
   SceneExports e;
   for (std::size_t k = 0; k < j.size(); ++k) {
     const std::string f = fmt::format("exports[{}]", k);
@@ -366,8 +366,9 @@ SceneExports parseExports(const Ctx& c, const json& j) {
     bool* flag = name == "frames"       ? &e.frames
                  : name == "transition"  ? &e.transition
                  : name == "streamlines" ? &e.streamlines
+                 : name == "vdb"         ? &e.vdb
                                          : nullptr;
-    if (!flag) c.bad(f, "expected \"frames\", \"transition\" or \"streamlines\", got \"" + name + "\"");
+    if (!flag) c.bad(f, "expected \"frames\", \"transition\", \"streamlines\" or \"vdb\", got \"" + name + "\"");
     if (*flag) c.bad(f, "\"" + name + "\" given twice");
     *flag = true;
   }

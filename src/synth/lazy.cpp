@@ -615,6 +615,18 @@ LazySynthesizer::~LazySynthesizer() = default;
 
 void LazySynthesizer::trim() { impl_->release(0); }
 
+void LazySynthesizer::forEachTexel(const std::function<void(const Index3&, const RGB8&)>& f) const {
+  const Impl& m = *impl_;
+  const int l = m.L - 1, k = m.passCount[l];
+  m.layers[l][k].computed.forEach([&](const Index3& t) {
+    float rgb[3];
+    m.texelColour(m.state(l, k, t), rgb);
+    f(t, {static_cast<std::uint8_t>(std::lround(std::clamp(rgb[0], 0.f, 255.f))),
+          static_cast<std::uint8_t>(std::lround(std::clamp(rgb[1], 0.f, 255.f))),
+          static_cast<std::uint8_t>(std::lround(std::clamp(rgb[2], 0.f, 255.f)))});
+  });
+}
+
 const LazyOptions& LazySynthesizer::options() const { return impl_->o; }
 
 LazyStats LazySynthesizer::stats() const {

@@ -24,6 +24,7 @@
 #include "anatex/io/image_io.h"
 #include "anatex/io/report.h"
 #include "anatex/io/png_io.h"
+#include "anatex/io/vdb_io.h"
 #include "anatex/medial/legality.h"
 #include "anatex/medial/mrep_io.h"
 #include "anatex/phantom/ellipsoid.h"
@@ -1233,6 +1234,24 @@ TEST_F(Cli, SynthLazyDrawsTheStructuresCutsAtTheTexturesOwnScale) {
   EXPECT_GT(reds.size(), 30u) << "the cut should show texture";
   const json rep = readReport(dir_ / "a" / "report.json");
   EXPECT_GT(rep["figures"]["lazy"]["requested_points"].get<double>(), 1000);
+  // --vdb: the texels the cuts computed, inside the structure, as a sparse OpenVDB volume
+  r = anatex({"synth", "--coords", "c", "--exemplar", "stripes.png", "--lazy", "--pixel-mm", "0.25", "--cut-size",
+              "256", "--vdb", "--out", "v", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  EXPECT_EQ(readText(dir_ / "a" / "cut-along.png"), readText(dir_ / "v" / "cut-along.png"));
+  const anatex::SparseColours vdb = anatex::readVdb(dir_ / "v" / "texels.vdb");
+  EXPECT_NEAR(vdb.spacing, 0.25, 1e-9);
+  EXPECT_EQ(static_cast<double>(vdb.texels.size()),
+            readReport(dir_ / "v" / "report.json")["figures"]["lazy"]["vdb_texels"].get<double>());
+  EXPECT_GT(vdb.texels.size(), 1000u);
+  const auto mask = anatex::readImage<std::uint8_t>(dir_ / "c" / "mask.nii.gz");
+  std::size_t outside = 0;
+  for (const anatex::Index3& t : vdb.texels) {
+    const anatex::Vec3 ijk = mask.grid.worldToIndex(anatex::Vec3(t[0], t[1], t[2]) * vdb.spacing);
+    const int i = int(std::lround(ijk[0])), j = int(std::lround(ijk[1])), k = int(std::lround(ijk[2]));
+    outside += !mask.grid.contains(i, j, k) || !mask.at(i, j, k);
+  }
+  EXPECT_EQ(outside, 0u);
   const fs::path out = preparedOut();
   expectCleanFailure(anatex({"synth", "--coords", "c", "--exemplar", "stripes.png", "--lazy", "--pixel-mm", "0",
                              "--out", out.string(), "--quiet"}),

@@ -27,6 +27,7 @@
 #include "anatex/io/image_io.h"
 #include "anatex/io/png_io.h"
 #include "anatex/io/report.h"
+#include "anatex/io/vdb_io.h"
 #include "anatex/medial/legality.h"
 #include "anatex/medial/mrep_io.h"
 #include "anatex/phantom/phantoms.h"
@@ -242,6 +243,7 @@ TEST_F(RunScene, PixelMmDrawsTheCutsFromTheLazyEngineFinerThanTheVoxels) {
   s["structures"][0]["material"].erase("exemplar_across");
   writeScene(s, "voxels.json");
   s["structures"][0]["material"]["pixel_mm"] = 0.25;
+  s["exports"] = {"vdb"};
   writeScene(s);
   const RunResult v = anatex({"run", "voxels.json", "--out", "voxels", "--quiet"});
   ASSERT_EQ(v.rc, 0) << v.describe();
@@ -269,6 +271,19 @@ TEST_F(RunScene, PixelMmDrawsTheCutsFromTheLazyEngineFinerThanTheVoxels) {
   EXPECT_EQ(lz["pixel_mm"], 0.25);
   EXPECT_GT(lz["requested_points"].get<double>(), 1000);
   EXPECT_GT(lz["cache_mb"].get<double>(), 0);
+  // its regions' fidelity, and exports "vdb": the texels the pictures looked at
+  // (both regions' generated exemplars share the default colour here, so the fidelity
+  // figure itself is not a test of this scene: the demo's mandible is, tests/pipeline)
+  ASSERT_EQ(lz["regions"].size(), 2u);
+  for (const json& reg : lz["regions"]) {
+    EXPECT_GT(reg["voxels"].get<int>(), 0);
+    EXPECT_GE(reg["fidelity"].get<double>(), 0.0);
+    EXPECT_LE(reg["fidelity"].get<double>(), 1.0);
+  }
+  const anatex::SparseColours vdb = anatex::readVdb(dir_ / "out" / "ell" / "texels.vdb");
+  EXPECT_EQ(static_cast<double>(vdb.texels.size()), lz["vdb_texels"].get<double>());
+  EXPECT_GT(vdb.texels.size(), 1000u);
+  EXPECT_FALSE(fs::exists(dir_ / "voxels" / "ell" / "texels.vdb"));  // no pixel_mm, no lazy texels
   // the cutaway too: the same geometry, another texture (render/raycast.h, TextureSource)
   const auto cutaway = anatex::readImage2D(dir_ / "out" / "cutaway.png", 3);
   const auto cutawayVoxels = anatex::readImage2D(dir_ / "voxels" / "cutaway.png", 3);

@@ -19,8 +19,8 @@ using namespace anatex;
 TEST(FuzzRegressions, IoInputsAreRefusedCleanly) {
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "nifti"), 4);
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "mha"), 7);
-  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nrrd"), 3);
-  EXPECT_EQ(testutil::replayFuzzRegressions("io", "png"), 2);
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nrrd"), 4);
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "png"), 3);
 }
 
 // Bytes that GDCM took for DICOM, named .nrrd: asked by ITK's factory whether it could
@@ -50,10 +50,44 @@ TEST(FuzzRegressions, NrrdAnnouncingMoreVoxelsThanFitIsRefusedFromItsHeader) {
   EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "nrrd", "ascii-2e105-voxels.nrrd")));
   const fs::path p = harness.dir() / "image.nrrd";
   testutil::expectError([&] { readImage<float>(p); }, p.string() + ": corrupt header:");
-  // a header within 2^31 per axis that still would not fit
+  // a header within 2^31 per axis that still would not fit (checked before what its
+  // bytes could hold)
   const fs::path big = harness.dir() / "big.nrrd";
   std::ofstream(big) << "NRRD0004\ntype: float\ndimension: 3\nsizes: 100000 100000 1000\nencoding: ascii\n\n1 2 3\n";
   testutil::expectError([&] { readImage<float>(big); }, "of memory available");
+}
+
+// A 390-byte gzip NRRD whose sizes announce gigabytes: ITK allocated them before reading
+// (the nrrd fuzzer: out of memory). Attached data must fit in the file's bytes after the
+// header, times its encoding's largest expansion (gzip: about 1000).
+TEST(FuzzRegressions, NrrdAnnouncingMoreDataThanItsBytesCanHoldIsRefused) {
+  anatex::fuzz::Harness harness("nrrd");
+  EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "nrrd", "gzip-sizes-past-its-data.nrrd")));
+  const fs::path p = harness.dir() / "image.nrrd";
+  // (5.7 GB: refused as more than its bytes hold, or, where less memory is free, as more
+  // than that)
+  const std::string msg = testutil::expectError([&] { readImage<float>(p); }, p.string() + ": ");
+  EXPECT_TRUE(msg.find("corrupt file: the header announces 5.7 GB") != std::string::npos ||
+              msg.find("of memory available") != std::string::npos)
+      << msg;
+  // raw data one voxel short
+  const fs::path raw = harness.dir() / "short.nrrd";
+  std::ofstream(raw, std::ios::binary) << "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n"
+                                       << std::string(7, 'x');
+  testutil::expectError([&] { readImage<std::uint8_t>(raw); }, "corrupt file");
+  std::ofstream(raw, std::ios::binary) << "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n"
+                                       << std::string(8, 'x');
+  EXPECT_EQ(readImage<std::uint8_t>(raw).data.size(), 8u);
+}
+
+// A PNG of 105 bytes with a chunk that declares 3.6 GB: stb_image grew its buffer to that
+// before reading (the png fuzzer: out of memory). A chunk longer than the file is refused.
+TEST(FuzzRegressions, PngChunkLongerThanTheFileIsRefused) {
+  const fs::path dir = testutil::tempDir("png-chunk");
+  const fs::path p = dir / "chunk.png";
+  std::ofstream(p, std::ios::binary) << testutil::fuzzRegression("io", "png", "chunk-longer-than-the-file.png");
+  testutil::expectError([&] { readImage2D(p); }, p.string() + ": corrupt PNG: the chunk at byte");
+  fs::remove_all(dir);
 }
 
 // 18 bytes without a signature that stb_image took for a TGA header of 20617 x 51790

@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "anatex/io/vdb_io.h"
 #include "anatex/render/scene.h"
 #include "anatex/synth/lazy.h"
 #include "anatex/synth/material.h"
@@ -37,9 +38,15 @@ class LazyTextureSource : public TextureSource {
 // "exemplar_size"}: report.json's figures.NAME.lazy.
 nlohmann::json lazyFigures(const synth::LazySynthesizer& lazy);
 
+// The lazy engine's computed finest texels (LazySynthesizer::forEachTexel: what the
+// pictures asked for, with their trilinear corners) whose nearest voxel of `mask` is
+// inside the structure: the sparse volume of an OpenVDB export (io/vdb_io.h), spacing
+// pixel_mm, texel t at world LPS t * pixel_mm.
+SparseColours lazyTexels(const synth::LazySynthesizer& lazy, const MaskVolume& mask);
+
 // The lazy texture's region fidelity, judged as addRegionFigures (pipeline/figures.h)
-// judges a voxel texture: the engine's colours at the centres of every `stride`-th voxel
-// per axis of `regions` (region labels 1..R, 0 outside), then per region r
+// judges a voxel texture: the engine's colours at the centres of every stride^3-th voxel
+// of each region of `regions` in scan order (labels 1..R, 0 outside), then per region r
 // {region, voxels (those sampled), fidelity, fidelity_outside_bands} against the atlas
 // tiles' colours (synth::regionFidelity; the bands of the transition field `st`,
 // synth::regionsOutsideBands). The samples' texels are computed (their cones), then the

@@ -150,6 +150,7 @@ struct SceneExports {
   bool frames = false;       // "frames": NAME/du.nii.gz, dv.nii.gz, dtau.nii.gz
   bool transition = false;   // "transition": NAME/transition.nii.gz (s_t, coords/regions.h)
   bool streamlines = false;  // "streamlines": NAME/streamlines.vtk (only then traced)
+  bool vdb = false;          // "vdb": NAME/texels.vdb, a material.pixel_mm structure's texels (io/vdb_io.h)
 };
 
 struct Scene {

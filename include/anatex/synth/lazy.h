@@ -48,6 +48,7 @@
 // `cacheMb` (the intermediate passes are dropped beyond it).
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -149,6 +150,10 @@ class LazySynthesizer {
   // Drops every cached intermediate pass (the final passes of the levels stay): what a
   // caller that draws image after image calls between them.
   void trim();
+  // The finest level's final texels computed so far (the requested points' trilinear
+  // corners; trim() keeps them), in the sparse set's order (brick, then z, y, x), with
+  // their colours (0..255); texel t lies at world LPS t * options().pixelMm.
+  void forEachTexel(const std::function<void(const Index3&, const RGB8&)>& f) const;
   LazyStats stats() const;
   const LazyOptions& options() const;
 
