@@ -58,7 +58,7 @@ Scene neckScene(double spacing, std::uint64_t seed, const Progress& progress, in
             {"margin_mm", 5},
             {"spacing_mm", spacing},
             {"synth", {{"exemplar_size", 64}, {"levels", 3}}},
-            {"exports", {"frames", "transition", "streamlines"}},
+            {"exports", {"frames", "transition", "streamlines", "vdb"}},
             {"render",
              {{"labels",
                {{"names",

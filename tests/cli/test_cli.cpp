@@ -331,7 +331,7 @@ TEST_F(Cli, DemoWritesEveryOutputTheReadmeLists) {
                           "regions.nii.gz", "transition.nii.gz", "texture.nii.gz", "texture.nrrd",
                           "texture_rgba.nii.gz", "texture_rgba.nrrd", "texture_rgba.mha", "streamlines.vtk",
                           "boundary.obj", "coords-preview.png", "exemplar.png", "cut-along.png", "cut-through.png",
-                          "cache.json"})
+                          "cache.json", "texels.vdb"})
       expect.insert(std::string(s) + "/" + f);
     const auto label = anatex::readImage<std::uint8_t>(d / s / "label.nii.gz");
     const auto tex = anatex::readImage<anatex::RGB8>(d / s / "texture.nii.gz");

@@ -9,7 +9,7 @@
 // "NAME/model.mrep.json" and "ct.nii.gz", so `anatex run DIR/scene.json` repeats the demo
 // from its own outputs. The settings:
 //  * seed `seed`; m-rep grids at `spacing` mm with a 5 mm margin; exemplars of 64 px,
-//    3 levels; exports "frames", "transition" and "streamlines" on;
+//    3 levels; exports "frames", "transition", "streamlines" and "vdb" on;
 //  * generated exemplars, each with its own seed (io/json_fields.h ExemplarSpec::seed):
 //      scm_left, scm_right: muscle fibres along (stripes, period 8, [196, 84, 74],
 //        seed) and round fibre bundles across (blobs, period 9, [205, 95, 85], seed + 1);
