@@ -219,20 +219,20 @@ void computeStructure(Run& run, std::size_t s, const std::string& key, Structure
     // exemplar, and a larger one has more variety and a deeper pyramid, whose coarse
     // levels carry the dependency cones at fewer texels); image files are as they are
     synth::GuidedOptions lgo = go;
-    const StructureMaterial lm =
-        sceneMaterial(S.material, std::max(run.scene.exemplarSize, kLazyGeneratedExemplarSize), run.seed, s,
-                      R.coords.regions, R.coords.field.mask, lgo, run.scene.file.string());
+    std::optional<StructureMaterial> lm;
     synth::LazyOptions lo;
     lo.pixelMm = *S.material.pixelMm;
     lo.seed = go.synth.seed;
     lo.orient = go.orient;
     lo.colourTransfer = go.colourTransfer;
     R.lazy = run.report.stage(S.name + ": lazy exemplars", [&] {
-      return std::make_unique<synth::LazySynthesizer>(R.coords.field, R.coords.frames, lm.transitionField(), lm.material,
-                                                      lo, run.progress);
+      lm = sceneMaterial(S.material, std::max(run.scene.exemplarSize, kLazyGeneratedExemplarSize), run.seed, s,
+                         R.coords.regions, R.coords.field.mask, lgo, run.scene.file.string());
+      return std::make_unique<synth::LazySynthesizer>(R.coords.field, R.coords.frames, lm->transitionField(),
+                                                      lm->material, lo, run.progress);
     });
     R.source = std::make_unique<LazyTextureSource>(*R.lazy);
-    R.lazyAtlas = lm.atlas;
+    R.lazyAtlas = lm->atlas;
   }
   run.report.stage(S.name + ": write", [&] { writeExports(run, R, m, model, key, fig); });
 }
@@ -418,16 +418,16 @@ void runScene(const Scene& scene, const RunOptions& options, Report& report, Out
     if (R->lazy) {  // what the cuts and the cutaway asked of the lazy engine
       json& lf = report.figures()[R->spec->name]["lazy"];
       lf = lazyFigures(*R->lazy);
-      if (R->lazyAtlas)  // then its regions' fidelity, at one voxel in 64 of each region
-        lf["regions"] = report.stage(R->spec->name + ": lazy regions", [&] {
-          return lazyRegionFigures(*R->lazy, *R->lazyAtlas, R->coords.regions.regions, R->coords.regions.transition,
-                                   4, run.progress);
-        });
       if (scene.exports.vdb)  // the texels the pictures looked at, as a sparse volume
         report.stage(R->spec->name + ": write vdb", [&] {
           const SparseColours t = lazyTexels(*R->lazy, R->mask());
           writeVdb(out.path(R->spec->name + "/texels.vdb"), t);
           lf["vdb_texels"] = t.texels.size();
+        });
+      if (R->lazyAtlas)  // then its regions' fidelity, at one voxel in 64 of each region
+        lf["regions"] = report.stage(R->spec->name + ": lazy regions", [&] {
+          return lazyRegionFigures(*R->lazy, *R->lazyAtlas, R->coords.regions.regions, R->coords.regions.transition,
+                                   4, run.progress);
         });
     }
   if (run.ct) report.stage("write ct", [&] { writeImage(out.path("ct.nii.gz"), *run.ct); });
