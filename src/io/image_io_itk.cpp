@@ -374,6 +374,46 @@ void checkNiftiHeader(const fs::path& path) {
       if (!std::isfinite(word(field.offset + i * bytes, bytes, swap)))
         fail("{}: corrupt header: {} holds a value that is not a finite number", path.string(), field.name);
   }
+  // Finite but absurd geometry: ITK's SVD of the orientation (vnl_svd in
+  // SetImageIOOrientationFromNIfTI) ran for seconds on an sform of 1e-19 and 1e35 entries
+  // (the nifti fuzzer's timeout). Voxel sizes, offsets and the sform's entries are at
+  // most 1e6 mm, quaternion components at most 1, and the sform's voxel axes at least
+  // 1e-6 mm long.
+  constexpr double kMaxMm = 1e6, kMinAxisMm = 1e-6;
+  auto value = [&](const Field& f, int i) { return word(f.offset + std::size_t(i) * bytes, bytes, swap); };
+  for (int i = 1; i <= 3; ++i)
+    if (std::abs(value(fields[0], i)) > kMaxMm)
+      fail("{}: corrupt header: pixdim[{}] = {} mm (at most 1e6)", path.string(), i, value(fields[0], i));
+  for (int i = 0; i < 6; ++i)
+    if (std::abs(value(fields[1], i)) > (i < 3 ? 1.0 + 1e-6 : kMaxMm))
+      fail("{}: corrupt header: {} = {} ({})", path.string(), i < 3 ? "a quaternion component" : "qoffset",
+           value(fields[1], i), i < 3 ? "at most 1" : "at most 1e6 mm");
+  for (int i = 0; i < 12; ++i)
+    if (std::abs(value(fields[2], i)) > kMaxMm)
+      fail("{}: corrupt header: srow_x/y/z holds {} (at most 1e6 mm)", path.string(), value(fields[2], i));
+  const std::size_t sformAt = size == 348 ? 254 : 348;
+  if (sformAt + (size == 348 ? 2 : 4) <= got) {
+    std::int32_t sform = 0;
+    unsigned char b[4] = {0, 0, 0, 0};
+    const std::size_t n = size == 348 ? 2 : 4;
+    std::memcpy(b, head.data() + sformAt, n);
+    if (swap) std::reverse(b, b + n);
+    if (n == 2) {
+      std::int16_t v;
+      std::memcpy(&v, b, 2);
+      sform = v;
+    } else {
+      std::memcpy(&sform, b, 4);
+    }
+    if (sform > 0)
+      for (int c = 0; c < 3; ++c) {
+        double len2 = 0;
+        for (int r = 0; r < 3; ++r) len2 += value(fields[2], 4 * r + c) * value(fields[2], 4 * r + c);
+        if (!(std::sqrt(len2) >= kMinAxisMm))
+          fail("{}: corrupt header: the sform's voxel axis {} is {} mm long (at least 1e-6)", path.string(), c,
+               std::sqrt(len2));
+      }
+  }
 }
 
 std::vector<std::string> dicomFiles(const fs::path& dir) {

@@ -321,7 +321,15 @@ TEST_F(Cli, CoordsOnAPhantomModelWritesEveryOutput) {
 // pipeline/run_scene.h): the scm fibres follow du, each mandible region is drawn from its
 // own exemplar.
 TEST_F(Cli, DemoWritesEveryOutputTheReadmeLists) {
+#if defined(__SANITIZE_ADDRESS__)
+  // under ASan (10x slower) the same outputs at half the print size; the plain suite
+  // checks the default 2048 px
+  const int size = 1024;
+  const Result r = anatex({"demo", "--out", "demo", "--size", "1024", "--quiet"});
+#else
+  const int size = 2048;
   const Result r = anatex({"demo", "--out", "demo", "--quiet"});
+#endif
   ASSERT_EQ(r.rc, 0) << r.describe();
   const fs::path d = dir_ / "demo";
   std::set<std::string> expect = {"ct.nii.gz", "cutaway.png", "plate.png", "report.json", "scene.json"};
@@ -348,12 +356,12 @@ TEST_F(Cli, DemoWritesEveryOutputTheReadmeLists) {
   }
   EXPECT_EQ(listing(d), expect);
   const anatex::Image2D cutaway = anatex::readImage2D(d / "cutaway.png");
-  EXPECT_EQ(cutaway.width, 2048);  // print size (issue 19)
-  EXPECT_EQ(cutaway.height, 2048);
+  EXPECT_EQ(cutaway.width, size);  // print size (issue 19)
+  EXPECT_EQ(cutaway.height, size);
   for (const char* s : {"scm_left", "mandible", "thyroid"})
     for (const char* kind : {"along", "through"}) {
       const anatex::Image2D cut = anatex::readImage2D(d / s / (std::string("cut-") + kind + ".png"));
-      EXPECT_EQ(std::max(cut.width, cut.height), 2048) << s << " " << kind;
+      EXPECT_EQ(std::max(cut.width, cut.height), size) << s << " " << kind;
     }
   const json rep = readReport(d / "report.json");
   expectWellFormedReport(rep, "demo", 1);

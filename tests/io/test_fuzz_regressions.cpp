@@ -17,7 +17,7 @@ namespace fs = std::filesystem;
 using namespace anatex;
 
 TEST(FuzzRegressions, IoInputsAreRefusedCleanly) {
-  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nifti"), 4);
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nifti"), 5);
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "mha"), 7);
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "nrrd"), 4);
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "png"), 3);
@@ -147,6 +147,27 @@ TEST(FuzzRegressions, NiftiVoxOffsetOutsideTheFileIsRefused) {
   std::memcpy(bytes.data() + 108, &far, 4);
   std::ofstream(dir / "far.nii", std::ios::binary) << bytes;
   testutil::expectError([&] { readImage<float>(dir / "far.nii"); }, "vox_offset");
+  fs::remove_all(dir);
+}
+
+// A NIfTI-1 sform of entries from 1e-19 to 1.6e35, all finite: ITK's SVD of the
+// orientation ran 12 s (the nifti fuzzer's timeout, session 15). Geometry beyond 1e6 mm,
+// quaternion components beyond 1, and sform voxel axes under 1e-6 mm are refused; a
+// valid header still reads, also one with an sform.
+TEST(FuzzRegressions, NiftiAbsurdOrientationIsRefusedBeforeItksSvd) {
+  anatex::fuzz::Harness harness("nifti");
+  EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "nifti", "sform-1e-19-and-1e35.nii")));
+  const fs::path p = harness.dir() / "image.nii";
+  testutil::expectError([&] { readImageInfo(p); }, p.string() + ": corrupt header: srow_x/y/z holds");
+  const fs::path dir = testutil::tempDir("fuzz-nifti-sform");
+  Grid g;
+  g.size = {3, 2, 2};
+  g.spacing = Vec3(0.5, 0.7, 2.0);
+  g.origin = Vec3(-100, 20, 300);
+  g.direction = Eigen::AngleAxisd(0.4, Vec3(1, 2, 3).normalized()).toRotationMatrix();
+  writeImage(dir / "ok.nii", Volume<float>(g));
+  const ImageInfo info = readImageInfo(dir / "ok.nii");
+  EXPECT_NEAR(info.grid.spacing[2], 2.0, 1e-5);
   fs::remove_all(dir);
 }
 
