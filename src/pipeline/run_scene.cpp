@@ -235,6 +235,11 @@ void computeStructure(Run& run, std::size_t s, const std::string& key, Structure
     R.lazyAtlas = lm->atlas;
   }
   run.report.stage(S.name + ": write", [&] { writeExports(run, R, m, model, key, fig); });
+  // the cuts, the cutaway and the lazy figures still read the mask, the regions and the
+  // transition field; the coordinates and the frames (48 B per voxel) go now (the demo's
+  // peak: 1009 MB before)
+  R.coords.field.x2u = Volume<Vec3f>();
+  R.coords.frames = Frames();
 }
 
 // Cuts get labels only from this size (longer side, px): a smaller cut, fitted to one
