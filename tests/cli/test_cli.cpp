@@ -323,8 +323,8 @@ TEST_F(Cli, CoordsOnAPhantomModelWritesEveryOutput) {
 TEST_F(Cli, DemoWritesEveryOutputTheReadmeLists) {
 #if defined(__SANITIZE_ADDRESS__)
   // under ASan (10x slower; at 1024 px this test took 576 s of the 600 s limit on a busy
-  // 2-core machine) the same outputs at a quarter of the print size; the plain suite
-  // checks the default 2048 px
+  // 2-core machine, at 512 px 257 s alone) the same outputs at a quarter of the print
+  // size; the plain suite checks the default 2048 px
   const int size = 512;
   const Result r = anatex({"demo", "--out", "demo", "--size", "512", "--quiet"});
 #else
