@@ -54,16 +54,39 @@ void checkNiftiHeader(const fs::path& path) {
     }
     return value;
   };
-  std::int32_t size, given;
-  std::memcpy(&size, head.data(), 4);
-  given = size;
-  const bool swap = size != 348 && size != 540;
-  if (swap) {
+  std::int32_t given;
+  std::memcpy(&given, head.data(), 4);
+  auto swapped4 = [](std::int32_t v) {
     unsigned char b[4];
-    std::memcpy(b, head.data(), 4);
+    std::memcpy(b, &v, 4);
     std::reverse(b, b + 4);
-    std::memcpy(&size, b, 4);
+    std::memcpy(&v, b, 4);
+    return v;
+  };
+  auto known = [](std::int32_t v) { return v == 348 || v == 540; };
+  // niftilib's version comes from sizeof_hdr in either byte order, but its byte order from
+  // dim[0] (1..7 as read, or after swapping; sizeof_hdr only when dim[0] is 0). A header
+  // whose two fields disagree was read swapped by ITK and unswapped by this check, so the
+  // RGB-scaling check below missed it (the nifti fuzzer, CI's smoke): take the byte order
+  // as niftilib does, and refuse a sizeof_hdr that is wrong in it.
+  const std::int32_t version = known(given) ? given : swapped4(given);
+  bool swap = !known(given);
+  if (known(version)) {
+    const std::size_t dimAt = version == 348 ? 40 : 16, dimBytes = version == 348 ? 2 : 8;
+    if (dimAt + dimBytes <= got) {
+      unsigned long long dim0 = 0, dim0Swapped = 0;
+      unsigned char b[8];
+      std::memcpy(b, head.data() + dimAt, dimBytes);
+      for (std::size_t i = 0; i < dimBytes; ++i) dim0 |= static_cast<unsigned long long>(b[i]) << (8 * i);
+      for (std::size_t i = 0; i < dimBytes; ++i) dim0Swapped |= static_cast<unsigned long long>(b[dimBytes - 1 - i]) << (8 * i);
+      if (dim0 >= 1 && dim0 <= 7) swap = false;
+      else if (dim0Swapped >= 1 && dim0Swapped <= 7) swap = true;
+      else if (dim0 != 0)
+        fail("{}: corrupt header: dim[0] is not 1 to 7 in either byte order (the number of dimensions)",
+             path.string());
+    }
   }
+  const std::int32_t size = swap ? swapped4(given) : given;
   struct Field {
     const char* name;
     std::size_t offset, count;
@@ -73,6 +96,8 @@ void checkNiftiHeader(const fs::path& path) {
   static const Field kNifti2[] = {{"pixdim", 104, 8}, {"quatern_b/c/d and qoffset", 352, 6}, {"srow_x/y/z", 400, 12}};
   // niftilib takes the byte order from dim[0] and reads any sizeof_hdr (a garbage one led
   // ITK's reader past its buffer: the nifti fuzzer); the standard allows only these two
+  if (!known(size) && known(version))
+    fail("{}: corrupt header: sizeof_hdr ({}) and dim[0] are in different byte orders", path.string(), version);
   if (size != 348 && size != 540)
     fail("{}: corrupt header: sizeof_hdr = {} (a NIfTI header has 348 or 540)", path.string(), given);
   const Field* fields = size == 348 ? kNifti1 : kNifti2;

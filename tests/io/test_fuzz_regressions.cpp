@@ -1,5 +1,6 @@
 // Inputs the fuzzers found (docs/hardening.md), replayed through the fuzz harness: each
 // must be refused with a one-line anatex::Error that names the file.
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -17,7 +18,7 @@ namespace fs = std::filesystem;
 using namespace anatex;
 
 TEST(FuzzRegressions, IoInputsAreRefusedCleanly) {
-  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nifti"), 5);
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nifti"), 6);
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "mha"), 7);
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "nrrd"), 4);
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "png"), 3);
@@ -227,6 +228,27 @@ TEST(FuzzRegressions, NiftiGarbageSizeofHdrIsRefused) {
   EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "nifti", "garbage-sizeof-hdr-rgb24-overflow.nii")));
   const fs::path p = harness.dir() / "image.nii";
   testutil::expectError([&] { readImageInfo(p); }, p.string() + ": corrupt header: sizeof_hdr = 1048924");
+}
+
+// A NIfTI-1 header whose sizeof_hdr (348) is little-endian and whose dim[0] is big-endian:
+// niftilib takes the byte order from dim[0] and read an RGB24 image with a scaling (which
+// ITK announces as floats, see above), while anatex's check read the header unswapped and
+// missed the scaling (ASan heap-buffer-overflow in itk::NiftiImageIO::Read, CI's nifti
+// smoke of stop 25). The byte order is now taken as niftilib takes it; the same header
+// consistently big-endian still reads up to its RGB refusal.
+TEST(FuzzRegressions, NiftiByteOrdersOfSizeofHdrAndDim0MustAgree) {
+  anatex::fuzz::Harness harness("nifti");
+  std::string bytes = testutil::fuzzRegression("io", "nifti", "sizeof-hdr-and-dim0-byte-orders-disagree.nii");
+  EXPECT_FALSE(harness.feed(bytes));
+  const fs::path p = harness.dir() / "image.nii";
+  testutil::expectError([&] { readImageInfo(p); },
+                        p.string() + ": corrupt header: sizeof_hdr (348) and dim[0] are in different byte orders");
+  std::reverse(bytes.begin(), bytes.begin() + 4);  // sizeof_hdr big-endian too
+  const fs::path dir = testutil::tempDir("fuzz-nifti-order");
+  std::ofstream(dir / "big.nii", std::ios::binary) << bytes;
+  testutil::expectError([&] { readImage<Vec3f>(dir / "big.nii"); }, "RGB voxels with a scaling");
+  EXPECT_FALSE(harness.feed(bytes));
+  fs::remove_all(dir);
 }
 
 // A MetaImage whose ElementDataFile is "LOCA%L": MetaIO took it for a file-name pattern
