@@ -2,6 +2,7 @@
 // the texture's own scale, cold and warm; how the work grows with the requested texels;
 // the dense engine on the same structure beside it.
 // Usage: bench_lazy [out.json] [seg.nii.gz] [label=5] [pixel_mm=0.2] [cut_px=512] [exemplar.png] [orient=none] [finest_passes=-1 (auto)]
+//        [candidates_3d=-1 (auto: 2 for ihc)]
 //   seg.nii.gz defaults to ../shared/data/totalsegmentator/example_seg.nii.gz and the
 //   exemplar to ../shared/data/exemplars/ihc.png (run from the repository root); label 5
 //   is the liver.
@@ -50,7 +51,8 @@ nlohmann::json statsJson(const synth::LazyStats& st) {
   return {{"texels", st.texels},       {"corrections", st.corrections},
           {"requested", st.requested}, {"cache_mb", st.cacheBytes / 1048576.0},
           {"peak_cache_mb", st.peakCacheBytes / 1048576.0}, {"releases", st.releases},
-          {"bricks", st.bricks},       {"exemplar_mb", st.exemplarBytes / 1048576.0}};
+          {"bricks", st.bricks},       {"exemplar_mb", st.exemplarBytes / 1048576.0},
+          {"candidates_3d", st.candidates3d}, {"exemplar_anisotropy", st.anisotropy}};
 }
 }  // namespace
 
@@ -64,6 +66,7 @@ int main(int argc, char** argv) {
   const std::string orient = argc > 7 ? argv[7] : "none";
   synth::LazyOptions lo;
   if (argc > 8) lo.finestPasses = std::atoi(argv[8]);
+  if (argc > 9) lo.candidates3d = std::atoi(argv[9]);
   setThreadCount(0);
   nlohmann::json j;
   j["benchmark"] = "lazy";
@@ -76,6 +79,7 @@ int main(int argc, char** argv) {
   j["exemplar"] = exemplar;
   j["orient"] = orient;
   j["finest_passes"] = lo.finestPasses;
+  j["candidates_3d_option"] = lo.candidates3d;
   Stopwatch sw;
   const MaskVolume mask = cropLabel(readImage<std::int32_t>(seg), label, 6.0, seg);
   const ModelCoordinates mc = coordinatesFromLabel(mask);

@@ -6,7 +6,10 @@
 // Per exemplar, at its own size (one voxel or texel per exemplar pixel):
 //   * dense: synth::synthesize, a size^3 bounded cube with `anatex synth`'s defaults (the
 //     average schedule, its levels chosen from the exemplar), exemplar not shrunk;
-//   * lazy: synth::lazyCube, size^3 texels of the finest level (LazyOptions defaults);
+//   * lazy: synth::lazyCube, size^3 texels of the finest level (LazyOptions defaults: 3-D
+//     candidates where the exemplar has no dominant direction), "lazy_candidates_3d" the
+//     same with them forced on (candidates3d 2), "lazy_planes_alone" forced off (0: each
+//     plane chosen alone);
 // both judged by synth::computeMetrics as `anatex metrics` judges them (exemplar not
 // shrunk), and the figures that say "as good": energy (lower is better), completeness
 // ratio (about 1 is good: lower is closer), spectrum error (lower), sharpness (1 is the
@@ -119,6 +122,15 @@ int main(int argc, char** argv) {
     const double lazySeconds = sw.seconds();
     const nlohmann::json lm = summary(synth::computeMetrics(synth::toSamples(lazy), ex, mo));
     e["lazy"] = {{"seconds", lazySeconds}, {"figures", lm}};
+    // the same with 3-D candidates forced on (2) and off (0: each plane chosen alone)
+    for (int c3 : {2, 0}) {
+      synth::LazyOptions v = lo;
+      v.candidates3d = c3;
+      sw.reset();
+      const Volume<RGB8> cube = synth::lazyCube(mat, size, v);
+      e[c3 ? "lazy_candidates_3d" : "lazy_planes_alone"] = {
+          {"seconds", sw.seconds()}, {"figures", summary(synth::computeMetrics(synth::toSamples(cube), ex, mo))}};
+    }
     // the verdict on the figures with a direction: lower energy, spectrum and histogram
     // error; completeness, sharpness, edge and line ratios nearer 1
     int better = 0, figures = 0;

@@ -56,6 +56,7 @@ struct SynthCli {
   bool vdb = false;       // --vdb (with --lazy --coords): texels.vdb, the texels the cuts computed
   double pixelMm = 0.2;   // --pixel-mm
   int cutSize = 1024;     // --cut-size
+  int candidates3d = -1;  // --candidates-3d (synth::LazyOptions::candidates3d; -1: auto)
   int rotate = 0;         // --exemplar-rotate (guided modes, --exemplar only)
   std::string schedule = "auto";  // --schedule: auto (default), average or levels
   std::string scheduleRun;        // the schedule run (auto resolved)
@@ -155,6 +156,8 @@ void runLazy(SynthCli& a) {
   lo.seed = a.common.seed;
   lo.orient = synth::parseOrient(a.orient);
   lo.colourTransfer = !a.noColourTransfer;
+  lo.candidates3d = a.candidates3d;
+  lo.validate();
   if (a.cutSize < 64 || a.cutSize > 4096) fail("--cut-size: must be in 64..4096 pixels (got {})", a.cutSize);
   OutputDir out(a.common.out);
   Report report("synth");
@@ -225,12 +228,15 @@ void runLazyCube(SynthCli& a) {
   lo.pixelMm = a.pixelMm;
   lo.seed = a.common.seed;
   lo.colourTransfer = false;  // the user's exemplars as given
+  lo.candidates3d = a.candidates3d;
+  lo.validate();
   OutputDir out(a.common.out);
   Report report("synth");
   report.setSeed(a.common.seed);
   report.parameters() = {{"lazy", true},       {"size", a.o.size},         {"pixel_mm", a.pixelMm},
                          {"exemplar", a.exemplar}, {"exemplar_x", a.exemplarX}, {"exemplar_y", a.exemplarY},
-                         {"exemplar_z", a.exemplarZ}, {"exemplar_rotate", a.rotate}, {"threads", a.common.threads}};
+                         {"exemplar_z", a.exemplarZ}, {"exemplar_rotate", a.rotate}, {"threads", a.common.threads},
+                         {"candidates_3d", a.candidates3d}};
   const Volume<RGB8> solid =
       report.stage("lazy cube", [&] { return synth::lazyCube(m, a.o.size, lo, makeProgress(a.common)); });
   report.stage("write", [&] { writeImage(out.path("solid.nii.gz"), solid); });
@@ -340,6 +346,7 @@ void runCube(SynthCli& a) {
   if (!a.exemplarAcross.empty() || !a.exemplarSheet.empty())
     fail("{}: guided mode only (with --coords); a cube takes --exemplar-x/-y/-z",
          a.exemplarAcross.empty() ? "--exemplar-sheet" : "--exemplar-across");
+  if (a.given("--pixel-mm") || a.given("--candidates-3d")) fail("--pixel-mm, --candidates-3d: with --lazy only");
   synth::SynthOptions& o = a.o;
   if (!a.iterations.empty()) o.iterations = a.iterations;
   else if (static_cast<int>(o.iterations.size()) != o.levels) o.iterations = synth::defaultIterations(o.levels);
@@ -417,7 +424,8 @@ void run(SynthCli& a) {
   if (a.sizeGiven) fail("--size: cube mode only (with --coords the structure's box sets the size)");
   if (!a.iterations.empty()) a.o.iterations = a.iterations;
   if (a.lazy) return runLazy(a);
-  if (a.given("--pixel-mm") || a.given("--cut-size") || a.vdb) fail("--pixel-mm, --cut-size, --vdb: with --lazy only");
+  if (a.given("--pixel-mm") || a.given("--cut-size") || a.given("--candidates-3d") || a.vdb)
+    fail("--pixel-mm, --cut-size, --candidates-3d, --vdb: with --lazy only");
   runGuided(a);
 }
 
@@ -507,6 +515,11 @@ void registerSynth(CLI::App& app) {
                 "With --lazy --coords: also texels.vdb, the texels the cuts computed inside the structure, as a "
                 "sparse OpenVDB volume (grids Cd and density; Blender, Houdini, ParaView)");
   sub->add_option("--cut-size", a->cutSize, "With --lazy: the cuts' long side in pixels")->capture_default_str();
+  sub->add_option("--candidates-3d", a->candidates3d,
+                  "With --lazy: 3-D candidates per exemplar pixel (Dong et al. 2008: the three planes of a texel "
+                  "chosen together), 0 for none; -1: 2 for exemplars without a dominant direction, else 0 "
+                  "(docs/synthesis.md)")
+      ->capture_default_str();
   // --help sections: what most runs need first, the engine (docs/synthesis.md), the guided mode.
   const std::pair<const char*, std::vector<const char*>> groups[] = {
       {"Exemplars and solid",
@@ -518,7 +531,7 @@ void registerSynth(CLI::App& app) {
       {"Guided mode (--coords)",
        {"--coords", "--exemplar-across", "--exemplar-sheet", "--material", "--orient", "--init", "--model-scale",
         "--no-colour-transfer", "--across-weight", "--exemplar-rotate", "--lazy", "--pixel-mm", "--cut-size",
-        "--vdb"}}};
+        "--candidates-3d", "--vdb"}}};
   for (const auto& [name, flags] : groups)
     for (const char* f : flags) sub->get_option(f)->group(name);
   a->app = sub;

@@ -24,7 +24,9 @@ nlohmann::json lazyFigures(const synth::LazySynthesizer& lazy) {
           {"peak_cache_mb", st.peakCacheBytes / 1048576.0},
           {"cache_releases", st.releases},
           {"exemplar_mb", st.exemplarBytes / 1048576.0},
-          {"exemplar_size", st.exemplarSize}};
+          {"exemplar_size", st.exemplarSize},
+          {"exemplar_anisotropy", st.anisotropy},
+          {"candidates_3d", st.candidates3d}};
 }
 
 nlohmann::json lazyRegionFigures(synth::LazySynthesizer& lazy, const synth::RegionAtlas& atlas,

@@ -3,6 +3,7 @@
 #include "anatex/synth/lazy.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -17,6 +18,7 @@
 #include "anatex/synth/colour_transfer.h"
 #include "anatex/synth/neighbourhood.h"
 #include "anatex/synth/sparse_mask.h"
+#include "anatex/synth/lazy_candidates.h"
 
 namespace anatex::synth {
 
@@ -38,6 +40,11 @@ struct State {
 constexpr int kMaxExemplarSide = kLazyMaxExemplarSide;
 constexpr std::int64_t kExactCoherenceAnchors = 128 * 128;
 constexpr int kPcaSample = 16384;
+constexpr int kCandidateSearch = 6;  // nearest lines per crossing searched for the 3-D candidates
+constexpr int kTopM = 2;             // with 3-D candidates: each plane's nearest candidates expanded to triples
+constexpr int kDefaultCandidates3d = 2;  // triples per pixel and plane, where they are used by default
+constexpr double kIsotropicBelow = 0.25;  // exemplarAnisotropy under which they are
+constexpr int kInitBlock = 16;       // level 0's coherent start: blocks of this many texels a side
 constexpr int kTileBricks = 16;  // a request's tiles: 16^3 finest bricks  // anchors the PCA of a level is fitted on
 
 struct BrickKeyHash {
@@ -68,6 +75,7 @@ struct LazySynthesizer::Impl {
   // products of length D (that kernel was 8 % of bench_lazy)
   std::vector<std::vector<Eigen::MatrixXf>> basisT;
   std::array<int, 3> of{0, 0, 0};              // plane -> distinct exemplar
+  std::vector<detail::Candidates3D> cand3;     // level -> 3-D candidates (candidates3d > 0)
   std::vector<std::vector<Layer>> layers;      // level -> pass
   std::vector<int> passCount;
   LazyStats st;
@@ -178,6 +186,23 @@ struct LazySynthesizer::Impl {
                             ex[e].back().coherence.size() * 4 + ex[e].back().anchorPixel.size() * 12;
       }
     }
+    // 3-D candidates (LazyOptions::candidates3d): by default where the planes can agree, on
+    // exemplars without a dominant direction
+    st.anisotropy = 0;
+    for (const FloatImage& f : finest) st.anisotropy = std::max(st.anisotropy, detail::exemplarAnisotropy(f));
+    if (o.candidates3d < 0) o.candidates3d = st.anisotropy < kIsotropicBelow ? kDefaultCandidates3d : 0;
+    st.candidates3d = o.candidates3d;
+    if (o.candidates3d > 0) {
+      cand3.resize(L);
+      for (int l = 0; l < L; ++l) {
+        const std::array<const ExemplarLevel*, 3> E{&ex[of[0]][l], &ex[of[1]][l], &ex[of[2]][l]};
+        std::array<const ExemplarLevel*, 3> Ec{};
+        if (l > 0) Ec = {&ex[of[0]][l - 1], &ex[of[1]][l - 1], &ex[of[2]][l - 1]};
+        cand3[l] = detail::buildCandidates3D(E, o.candidates3d, kCandidateSearch, l > 0 ? &cand3[l - 1] : nullptr,
+                                             l > 0 ? &Ec : nullptr);
+        st.exemplarBytes += cand3[l].bytes();
+      }
+    }
     progress.update("lazy exemplars", 1);
     passCount.resize(L);
     layers.resize(L);
@@ -237,6 +262,24 @@ struct LazySynthesizer::Impl {
     for (int ch = 0; ch < C; ++ch) out[ch] = (c0[ch] + c1[ch] + c2[ch]) * (1.f / 3.f);
   }
 
+  // The squared distance in PCA space between a projected neighbourhood and anchor id's, in
+  // four partial sums (one running sum waits on its own add at every component).
+  static float distance(const ExemplarLevel& E, const float* proj, int D, int id) {
+    const float* pr = &E.projected(id, 0);
+    float s4[4] = {0, 0, 0, 0};
+    int c = 0;
+    for (; c + 4 <= D; c += 4)
+      for (int u = 0; u < 4; ++u) {
+        const float df = proj[c + u] - pr[c + u];
+        s4[u] += df * df;
+      }
+    for (; c < D; ++c) {
+      const float df = proj[c] - pr[c];
+      s4[0] += df * df;
+    }
+    return (s4[0] + s4[1]) + (s4[2] + s4[3]);
+  }
+
   // A valid anchor nearest to (x, y) (clamped into the anchors' range).
   static std::pair<int, int> clampAnchor(const ExemplarLevel& E, int x, int y) {
     const int lo = E.half, hiX = E.image.width - 1 - (E.taps - 1 - E.half),
@@ -294,20 +337,51 @@ struct LazySynthesizer::Impl {
         col.resize(win.size() * C);
         for (std::size_t w = 0; w < win.size(); ++w) colourInto(l, win[w], &col[w * C]);
       }
-      std::vector<float> nb(std::size_t(N) * N * C), proj(std::size_t(o.pcaDims));
-      std::vector<int> cands;
+      std::vector<float> nb(std::size_t(N) * N * C);
+      std::array<std::vector<float>, 3> projA;
+      std::array<std::vector<int>, 3> candsA;
+      for (auto& pv : projA) pv.assign(std::size_t(o.pcaDims), 0.f);
+      const bool triples = o.candidates3d > 0;
+      std::pair<float, int> topA[3][kTopM];
+      int topN[3] = {0, 0, 0};
       forEachBit(rows, B, [&](int x, int y, int z) {
         const Index3 t{key.x * B + x, key.y * B + y, key.z * B + z};
         State& s = out[(std::size_t(z) * B + y) * B + x];
         const Vec3 world(t[0] * h, t[1] * h, t[2] * h);
         const LazyGuidance::Sample gs = guidance.at(world);
         if (k == 0 && l == 0) {
+          // With 3-D candidates, coherent patches (Lefebvre and Hoppe 2005's tiled start, in
+          // 3-D): in blocks of kInitBlock^3 texels, plane a shows its exemplar shifted by a
+          // random offset per block, the texel at its position projected on the plane's
+          // axes; per-texel random pixels average to the exemplar's mean, whose nearest
+          // matches are its flat patches (bench_lazy_cubes). Without them, random pixels
+          // per texel: the coherent start took bark's fibres along the autochthon from 11.6
+          // to 16.0 degrees off du (bench_lazy_fibres; docs/synthesis.md).
+          if (!triples) {
+            for (int a = 0; a < 3; ++a) {
+              const ExemplarLevel& E = ex[of[a]][0];
+              const int n = static_cast<int>(E.anchorPixel.size());
+              int id = static_cast<int>(uniformInt(n, o.seed, kTagStart, a, t[0], t[1], t[2]));
+              for (int tries = 0; tries < 64 && !allowed(E, E.anchorPixel[id], gs.transition, constrained); ++tries)
+                id = static_cast<int>(uniformInt(n, o.seed, kTagStart, a, t[0], t[1], t[2], tries + 1));
+              s.set(a, E.anchorX(id), E.anchorY(id));
+            }
+            s.setBest(1);
+            return;
+          }
+          const Index3 blk{floorDiv(t[0], kInitBlock), floorDiv(t[1], kInitBlock), floorDiv(t[2], kInitBlock)};
+          const Vec3 tv(t[0], t[1], t[2]);
           for (int a = 0; a < 3; ++a) {
             const ExemplarLevel& E = ex[of[a]][0];
             const int n = static_cast<int>(E.anchorPixel.size());
-            int id = static_cast<int>(uniformInt(n, o.seed, kTagStart, a, t[0], t[1], t[2]));
+            const int wx = E.image.width - E.taps + 1, wy = E.image.height - E.taps + 1;
+            const long long ox = static_cast<long long>(uniformInt(wx, o.seed, kTagStart, a, blk[0], blk[1], blk[2], 0));
+            const long long oy = static_cast<long long>(uniformInt(wy, o.seed, kTagStart, a, blk[0], blk[1], blk[2], 1));
+            const long long u = ox + std::llround(tv.dot(gs.axis[a][0])), v = oy + std::llround(tv.dot(gs.axis[a][1]));
+            int id = E.anchorAt(E.half + static_cast<int>(((u % wx) + wx) % wx),
+                                E.half + static_cast<int>(((v % wy) + wy) % wy));
             for (int tries = 0; tries < 64 && !allowed(E, E.anchorPixel[id], gs.transition, constrained); ++tries)
-              id = static_cast<int>(uniformInt(n, o.seed, kTagStart, a, t[0], t[1], t[2], tries + 1));
+              id = static_cast<int>(uniformInt(n, o.seed, kTagStart, a, t[0], t[1], t[2], tries + 2));
             s.set(a, E.anchorX(id), E.anchorY(id));
           }
           s.setBest(1);
@@ -331,6 +405,8 @@ struct LazySynthesizer::Impl {
         float bestErr[3];
         for (int a = 0; a < 3; ++a) {
           const ExemplarLevel& E = ex[of[a]][l];
+          std::vector<float>& proj = projA[a];
+          std::vector<int>& cands = candsA[a];
           const Vec3& e1 = gs.axis[a][0];
           const Vec3& e2 = gs.axis[a][1];
           int tapW[81];
@@ -371,24 +447,25 @@ struct LazySynthesizer::Impl {
             }
           cands.push_back(static_cast<int>(
               uniformInt(E.anchorPixel.size(), o.seed, kTagRandom, l, k, a, t[0], t[1], t[2])));
+          if (triples) {  // the planes are chosen together below, from each plane's nearest
+            auto& top = topA[a];
+            int& m = topN[a];
+            m = 0;
+            for (int id : cands) {
+              if (!allowed(E, E.anchorPixel[id], gs.transition, constrained)) continue;
+              const std::pair<float, int> e(distance(E, proj.data(), D, id), id);
+              if (m == kTopM && !(e < top[m - 1])) continue;
+              int i = m < kTopM ? m++ : m - 1;  // insertion into the sorted few
+              for (; i > 0 && e < top[i - 1]; --i) top[i] = top[i - 1];
+              top[i] = e;
+            }
+            continue;
+          }
           float best = std::numeric_limits<float>::infinity();
           int bestId = -1;
           for (int id : cands) {
             if (!allowed(E, E.anchorPixel[id], gs.transition, constrained)) continue;
-            const float* pr = &E.projected(id, 0);
-            // four partial sums (one running sum waits on its own add at every component)
-            float s4[4] = {0, 0, 0, 0};
-            int c = 0;
-            for (; c + 4 <= D; c += 4)
-              for (int u = 0; u < 4; ++u) {
-                const float df = proj[c + u] - pr[c + u];
-                s4[u] += df * df;
-              }
-            for (; c < D; ++c) {
-              const float df = proj[c] - pr[c];
-              s4[0] += df * df;
-            }
-            const float d2 = (s4[0] + s4[1]) + (s4[2] + s4[3]);
+            const float d2 = distance(E, proj.data(), D, id);
             if (d2 < best) {
               best = d2;
               bestId = id;
@@ -402,6 +479,50 @@ struct LazySynthesizer::Impl {
             s.set(a, E.anchorX(bestId), E.anchorY(bestId));
             bestErr[a] = best;
           }
+        }
+        if (triples) {
+          // Dong et al. 2008's 3-D candidates: every plane's candidate pixel with its K most
+          // consistent triples, and the texel's own; the triple whose three neighbourhoods
+          // are nearest in sum wins (on ties, the first)
+          const State& self = win[(std::size_t(z + r) * W + (y + r)) * W + (x + r)];
+          const ExemplarLevel* EL[3] = {&ex[of[0]][l], &ex[of[1]][l], &ex[of[2]][l]};
+          int selfId[3];
+          for (int a = 0; a < 3; ++a) selfId[a] = EL[a]->anchorAt(self.x(a), self.y(a));
+          float best = std::numeric_limits<float>::infinity();
+          int bestT[3] = {-1, -1, -1};
+          float bestD[3] = {0, 0, 0};
+          auto consider = [&](int p0, int p1, int p2) {
+            const int p[3] = {p0, p1, p2};
+            float d[3], sum = 0;
+            for (int a = 0; a < 3; ++a) {
+              if (p[a] < 0 || !allowed(*EL[a], EL[a]->anchorPixel[p[a]], gs.transition, constrained)) return;
+              d[a] = distance(*EL[a], projA[a].data(), EL[a]->pca.dims(), p[a]);
+              sum += d[a];
+              if (sum >= best) return;
+            }
+            best = sum;
+            for (int a = 0; a < 3; ++a) {
+              bestT[a] = p[a];
+              bestD[a] = d[a];
+            }
+          };
+          consider(selfId[0], selfId[1], selfId[2]);
+          const detail::Candidates3D& T = cand3[l];
+          for (int a = 0; a < 3; ++a)
+            for (int mi = 0; mi < topN[a]; ++mi)
+              for (int kk = 0, id = topA[a][mi].second; kk < T.K; ++kk) {
+                const int* o2 = T.triple(a, id, kk);
+                if (a == 0) consider(id, o2[0], o2[1]);
+                else if (a == 1) consider(o2[0], id, o2[1]);
+                else consider(o2[0], o2[1], id);
+              }
+          if (bestT[0] < 0) {  // eq. 2 forbids every triple: keep the previous pixels
+            s = self;
+            return;
+          }
+          for (int a = 0; a < 3; ++a) s.set(a, EL[a]->anchorX(bestT[a]), EL[a]->anchorY(bestT[a]));
+          s.setBest(static_cast<int>(std::min_element(bestD, bestD + 3) - bestD));
+          return;
         }
         s.setBest(static_cast<int>(std::min_element(bestErr, bestErr + 3) - bestErr));
       });

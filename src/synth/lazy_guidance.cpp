@@ -23,11 +23,13 @@ void LazyOptions::validate() const {
   if (pcaDims < 1 || pcaDims > 64) fail("--pca-dims: must be in 1..64 (got {})", pcaDims);
   if (brick < 4 || brick > 32) fail("--brick: must be in 4..32 (got {})", brick);
   if (!(cacheMb >= 0) || !std::isfinite(cacheMb)) fail("--cache-mb: must be >= 0 MB (got {})", cacheMb);
+  if (candidates3d < -1 || candidates3d > 16)
+    fail("--candidates-3d: must be in 0..16, or -1 for the default (got {})", candidates3d);
   if (maxExemplarSize != 0 && maxExemplarSize < 16)
     fail("--exemplar-size: must be 0 (as given) or >= 16 (got {})", maxExemplarSize);
 }
 
-double lazyHeldBytes(double exemplarPixels) { return 100.0 * exemplarPixels + 100e6; }
+double lazyHeldBytes(double exemplarPixels) { return 160.0 * exemplarPixels + 100e6; }
 double lazyRequestPeakBytes(const LazyOptions& o) { return 1.25 * o.cacheMb * 1048576.0; }
 
 // ------------------------------------------------------------------ guidance

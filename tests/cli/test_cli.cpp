@@ -1299,7 +1299,19 @@ TEST_F(Cli, SynthLazyWithoutCoordsWritesACubeFromTheLazyEngine) {
   EXPECT_LT(dx, 0.6 * dy) << "stripes should run along x in the z slices";
   const json rep = readReport(dir_ / "a" / "report.json");
   EXPECT_TRUE(rep["parameters"]["lazy"].get<bool>());
+  EXPECT_EQ(rep["parameters"]["candidates_3d"].get<int>(), -1);
+  // 3-D candidates forced on stripes (the default leaves them off there): other bytes
+  r = anatex({"synth", "--lazy", "--exemplar", "stripes.png", "--size", "24", "--pixel-mm", "0.5",
+              "--candidates-3d", "2", "--out", "c", "--quiet"});
+  ASSERT_EQ(r.rc, 0) << r.describe();
+  EXPECT_NE(readText(dir_ / "a" / "solid.nii.gz"), readText(dir_ / "c" / "solid.nii.gz"));
   const fs::path out = preparedOut();
+  expectCleanFailure(anatex({"synth", "--lazy", "--exemplar", "stripes.png", "--candidates-3d", "17", "--out",
+                             out.string(), "--quiet"}),
+                     {"--candidates-3d"}, out);
+  expectCleanFailure(anatex({"synth", "--exemplar", "stripes.png", "--candidates-3d", "2", "--out", out.string(),
+                             "--quiet"}),
+                     {"--candidates-3d", "--lazy"}, out);
   expectCleanFailure(anatex({"synth", "--lazy", "--exemplar", "stripes.png", "--size", "4", "--out", out.string(),
                              "--quiet"}),
                      {"--size"}, out);

@@ -16,6 +16,8 @@
 #include "anatex/synth/exemplars.h"
 #include "anatex/synth/guided_metrics.h"
 #include "anatex/synth/lazy.h"
+#include "anatex/synth/lazy_candidates.h"
+#include "anatex/synth/neighbourhood.h"
 #include "anatex/synth/sparse_mask.h"
 
 using namespace anatex;
@@ -111,11 +113,14 @@ TEST(SparseMask, DilationHalvingDifferenceAndUnionMatchBruteForce) {
 
 TEST(LazySynthesis, SameTexelsWhateverTheRequests) {
   // an oblique frame, plane A then B or B then A, 1 or 2 threads, bricks of 4 or 8: the
-  // texels of plane A have the same bytes; also when the cache drops what it may
+  // texels of plane A have the same bytes; also when the cache drops what it may; with
+  // each plane chosen alone and with 3-D candidates (the planes chosen together)
   const double s = std::sqrt(0.5);
   ObliqueBox box(Vec3(s, s, 0), Vec3(0, 0, 1));
   const std::vector<Vec3> a = planePoints(Vec3(0.3, -0.2, 0.1), Vec3(s, s, 0), Vec3(0, 0, 1), 40, 0.37);
   const std::vector<Vec3> b = planePoints(Vec3(1.0, 0.5, 0), Vec3(1, 0, 0), Vec3(0, s, s), 40, 0.41);
+  for (int c3 : {0, 2}) {
+  SCOPED_TRACE(c3);
   auto run = [&](bool aFirst, int threads, int brick, double cacheMb = 256) {
     setThreadCount(threads);
     synth::LazyOptions o;
@@ -124,6 +129,7 @@ TEST(LazySynthesis, SameTexelsWhateverTheRequests) {
     o.brick = brick;
     o.cacheMb = cacheMb;
     o.seed = 5;
+    o.candidates3d = c3;
     synth::LazySynthesizer lazy(box.field, box.frames, nullptr, fibres(), o);
     if (!aFirst) lazy.colours(b);
     std::vector<RGB8> ca = lazy.colours(a);
@@ -131,6 +137,7 @@ TEST(LazySynthesis, SameTexelsWhateverTheRequests) {
     std::vector<RGB8> again = lazy.colours(a);  // cached: the same
     EXPECT_EQ(0, std::memcmp(ca.data(), again.data(), ca.size() * sizeof(RGB8)));
     if (cacheMb == 0) EXPECT_GT(lazy.stats().releases, 0);
+    EXPECT_EQ(lazy.stats().candidates3d, c3);
     setThreadCount(0);
     return ca;
   };
@@ -147,6 +154,7 @@ TEST(LazySynthesis, SameTexelsWhateverTheRequests) {
     ASSERT_EQ(other.size(), ref.size());
     EXPECT_EQ(0, std::memcmp(other.data(), ref.data(), ref.size() * sizeof(RGB8)))
         << "A first " << aFirst << ", " << threads << " threads, brick " << brick << ", cache " << cache << " MB";
+  }
   }
 }
 
@@ -214,4 +222,106 @@ TEST(LazySynthesis, BadOptionsNameTheFlag) {
   o = {};
   o.taps = 4;
   EXPECT_THROW(synth::LazySynthesizer(box.field, box.frames, nullptr, fibres(), o), Error);
+}
+
+namespace {
+
+// Gray exemplars v[(cx f(x) + cy f(y)) mod 7] of random levels v: with (cx, cy) = (2, 3),
+// (1, 3) and (1, 2) for planes 0, 1 and 2, the slices of the solid
+// v[(f(x) + 2 f(y) + 3 f(z)) mod 7] (plane 0 spans y and z, plane 1 x and z, plane 2 x and
+// y), so that triples of pixels agree exactly where the planes cross (f(x) = x, or
+// floor(x / 2) for the 2x finer level). The coefficients differ so that no plane's axes
+// can be swapped unnoticed.
+synth::FloatImage slicePattern(int size, bool doubled, int cx, int cy) {
+  const float v[7] = {10, 200, 60, 140, 250, 30, 110};
+  synth::FloatImage im(size, size, 1);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      const int fx = doubled ? x / 2 : x, fy = doubled ? y / 2 : y;
+      im.at(x, y, 0) = v[(cx * fx + cy * fy) % 7];
+    }
+  return im;
+}
+
+double lumaStdDev(const Volume<RGB8>& v) {
+  double s = 0, s2 = 0;
+  for (const RGB8& c : v.data) {
+    const double l = (c[0] + c[1] + c[2]) / 3.0;
+    s += l;
+    s2 += l * l;
+  }
+  const double n = static_cast<double>(v.data.size()), m = s / n;
+  return std::sqrt(std::max(0.0, s2 / n - m * m));
+}
+
+}  // namespace
+
+TEST(LazyCandidates3D, TriplesAgreeWhereTheExemplarsSlicesOfASolid) {
+  // Dong et al. 2008's 3-D candidates on exemplars that are the slices of a solid: every
+  // anchor's best triples score 0 (their lines agree exactly), searched on the 70 px
+  // level and inherited on the 140 px one (over kExactCandidateAnchors anchors; away from
+  // its border, where parents are clamped into the coarse level's anchors); a triple
+  // of arbitrary pixels does not
+  synth::ExemplarLevelOptions eo;
+  eo.taps = 5;
+  eo.pcaMaxDims = 8;
+  eo.coherenceK = 0;
+  eo.buildIndex = false;
+  const int coef[3][2] = {{2, 3}, {1, 3}, {1, 2}};
+  std::vector<synth::ExemplarLevel> coarse, fine;
+  for (const auto& c : coef) {
+    coarse.push_back(synth::buildExemplarLevel(slicePattern(70, false, c[0], c[1]), eo));
+    fine.push_back(synth::buildExemplarLevel(slicePattern(140, true, c[0], c[1]), eo));
+  }
+  ASSERT_GT(fine[0].anchorPixel.size(), std::size_t(synth::detail::kExactCandidateAnchors));
+  const std::array<const synth::ExemplarLevel*, 3> C{&coarse[0], &coarse[1], &coarse[2]},
+      F{&fine[0], &fine[1], &fine[2]};
+  const synth::detail::Candidates3D tc = synth::detail::buildCandidates3D(C, 2, 6, nullptr, nullptr);
+  const synth::detail::Candidates3D tf = synth::detail::buildCandidates3D(F, 2, 6, &tc, &C);
+  for (const auto& [E, T] : {std::pair{&C, &tc}, std::pair{&F, &tf}}) {
+    const int n = static_cast<int>((*E)[0]->anchorPixel.size());
+    float worst = 0;
+    for (int role = 0; role < 3; ++role)
+      for (int id = 0; id < n; id += 7) {
+        // (a parent beyond the coarse level's anchors is clamped: not exact at the border)
+        const int x = (*E)[0]->anchorX(id), y = (*E)[0]->anchorY(id), w = (*E)[0]->image.width;
+        if (std::min({x, y, w - 1 - x, w - 1 - y}) < 8) continue;
+        const int* t = T->triple(role, id, 0);
+        const int p0 = role == 0 ? id : t[0], p1 = role == 1 ? id : (role == 0 ? t[0] : t[1]),
+                  p2 = role == 2 ? id : t[1];
+        worst = std::max(worst, synth::detail::tripleScore(*E, p0, p1, p2));
+      }
+    EXPECT_LT(worst, 1e-3f) << (T == &tc ? "searched" : "inherited");
+    EXPECT_GT(synth::detail::tripleScore(*E, 0, 1, 2), 1000.f);
+  }
+}
+
+TEST(LazyCandidates3D, ChosenForIsotropicExemplarsAndKeepTheirContrast) {
+  // the default (-1) takes 3-D candidates for round blobs and not for stripes (no solid has
+  // stripes along image x in all three planes); a lazy cube of blobs keeps more of the
+  // exemplar's contrast with them than with each plane chosen alone (the planes' mean of
+  // three unrelated pixels is grayer)
+  const Image2D blobs = synth::blobExemplar(96, 9, {200, 120, 130}, 3);
+  EXPECT_LT(synth::detail::exemplarAnisotropy(synth::toFloat(blobs)), 0.25);
+  EXPECT_GT(synth::detail::exemplarAnisotropy(synth::toFloat(synth::stripeExemplar(64, 8, {220, 220, 220}, 1))), 0.9);
+  synth::GuidedMaterial mat;
+  mat.along = blobs;
+  synth::LazyOptions o;
+  o.pixelMm = 1;
+  o.colourTransfer = false;
+  const double together = lumaStdDev(synth::lazyCube(mat, 32, o));
+  o.candidates3d = 0;
+  const double alone = lumaStdDev(synth::lazyCube(mat, 32, o));
+  double s = 0, s2 = 0;
+  const std::size_t n = std::size_t(blobs.width) * blobs.height;
+  for (std::size_t p = 0; p < n; ++p) {
+    const double l = (blobs.pixels[3 * p] + blobs.pixels[3 * p + 1] + blobs.pixels[3 * p + 2]) / 3.0;
+    s += l;
+    s2 += l * l;
+  }
+  const double exemplar = std::sqrt(s2 / n - (s / n) * (s / n));
+  std::printf("blobs' luminance deviation: exemplar %.1f, lazy cube with 3-D candidates %.1f, planes alone %.1f\n",
+              exemplar, together, alone);
+  EXPECT_GT(together, alone * 1.05);
+  EXPECT_GT(together, 0.9 * exemplar);
 }

@@ -26,7 +26,10 @@
 //     first, y along the second. Orient::Full: [du, e_v, du x e_v] (synth/guided.h);
 //     Du: the rotation taking world x to du; None: the world axes; Project2d: the world
 //     planes, each turned in itself to du's projection (Chen et al. 2009).
-//   * Level 0, pass 0: every c_a a random anchor keyed on (seed, plane, texel).
+//   * Level 0, pass 0: every c_a a random anchor keyed on (seed, plane, texel); with 3-D
+//     candidates (candidates3d), coherent patches: in blocks of 16^3 texels each plane
+//     shows its exemplar at a random offset per block plus the texel's position projected
+//     on the plane's axes (Lefebvre and Hoppe 2005's tiled start).
 //   * Level l > 0, pass 0 (upsampling): c_a = 2 c_a(parent) + the child's offset from
 //     its parent (t - 2 floor(t / 2)) projected on plane a's axes and rounded; the parent's
 //     closest plane.
@@ -36,6 +39,9 @@
 //     the 3 x 3 nearest taps q, c_a(q) - (i, j) and its k-coherence partners, plus one
 //     random anchor; eq. 2 drops an exemplar pixel p when |s_t(t) - e_t(p)| >= threshold
 //     (the transition field sampled trilinearly). The nearest wins; on ties, the first.
+//     With 3-D candidates the planes are chosen together: each plane's 2 nearest
+//     candidates expand to their K triples (synth/lazy_candidates.h), with the texel's own
+//     triple; the triple whose three distances sum least wins.
 //   Passes: `coarsePasses` on level 0, `finestPasses` on the finest, `passes` between.
 // Dependency cone. A texel of pass k reads pass k-1 within Chebyshev radius
 // r = round(N/2 sqrt 2) (the rotated taps; N/2 with Orient::None, whose taps stay on the
@@ -89,6 +95,15 @@ struct LazyOptions {
   // plane whose match was closest (sharper, but neighbouring texels that pick different
   // planes show different patches: noise; measured in docs/synthesis.md).
   bool averagePlanes = true;
+  // 3-D candidates (Dong et al. 2008 section 4.2; src/synth/lazy_candidates.h): the K most
+  // consistent triples of pixels per exemplar pixel, so that a correction chooses a
+  // texel's three planes together (their mean keeps the exemplar's contrast); 0: each plane
+  // alone. -1 (auto): 2 when no exemplar of the material has a dominant direction
+  // (anisotropy under 0.25, LazyStats::anisotropy: leopard, pink_marble, walnut, ihc,
+  // gravel, generated blobs), else 0: stripes on all three planes have no consistent
+  // solid, and triples turned wood2's fibres along the autochthon from 8 to 31 degrees
+  // off du (bench_lazy_fibres; docs/synthesis.md).
+  int candidates3d = -1;
   void validate() const;  // throws anatex::Error naming the flag
 };
 
@@ -121,11 +136,14 @@ struct LazyStats {
   std::size_t exemplarBytes = 0;     // the prepared exemplar levels
   int levels = 0;
   std::array<int, 2> exemplarSize{0, 0};  // finest, of `along`
+  double anisotropy = 0;                  // the largest exemplarAnisotropy of the material's exemplars
+  int candidates3d = 0;                   // the 3-D candidates used (LazyOptions::candidates3d resolved)
 };
 
 // Memory (the guard of pipeline/memory.h): what a LazySynthesizer keeps between images,
-// its exemplar levels (about 100 B per finest exemplar pixel, the pyramid, PCA rows and
-// k-coherence sets: 26 MB for a 512 x 512 colour exemplar) and the final passes that stay
+// its exemplar levels (about 160 B per finest exemplar pixel, the pyramid, PCA rows,
+// k-coherence sets and 3-D candidates: 26 MB for a 512 x 512 colour exemplar without the
+// candidates, 42 MB with them) and the final passes that stay
 // after trim() (up to 95 MB measured on the TotalSegmentator scene at 0.2 mm: 100 MB);
 // and the peak of one image's request above that: the cache budget and one tile's
 // overshoot (260 MB measured at the 256 MB default: 1.25 x cacheMb).
