@@ -1,7 +1,7 @@
 // Fibres of a natural photograph along a real muscle, lazy engine against dense (issue 18):
 // does wood grain follow the autochthon of the TotalSegmentator example?
 // Usage: bench_lazy_fibres [out.json] [seg.nii.gz] [label=86] [pixel_mm=0.3] [exemplar.png] [rotate=90]
-//        [spacing_mm=1.5] [box_texels=64]
+//        [spacing_mm=1.5] [box_texels=64] [across_weight=1 (both engines)]
 //   defaults: ../shared/data/totalsegmentator/example_seg.nii.gz, the left autochthon (86),
 //   ../shared/data/exemplars/natural/wood2.png turned 90 degrees clockwise (its grain runs
 //   along its columns; fibres must run along image x). Run from the repository root.
@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
   const int rotate = argc > 6 ? std::atoi(argv[6]) : 90;
   const double spacing = argc > 7 ? std::atof(argv[7]) : 1.5;
   const int box = argc > 8 ? std::atoi(argv[8]) : 64;
+  const double acrossWeight = argc > 9 ? std::atof(argv[9]) : 1.0;
   setThreadCount(0);
   nlohmann::json j;
   j["benchmark"] = "lazy_fibres";
@@ -54,6 +55,7 @@ int main(int argc, char** argv) {
   j["rotate"] = rotate;
   j["spacing_mm"] = spacing;
   j["box_texels"] = box;
+  j["across_weight"] = acrossWeight;
   MaskVolume mask = cropLabel(readImage<std::int32_t>(seg), label, 6.0, seg);
   if (spacing > 0) mask = resampleLabel(mask, spacing);
   const ModelCoordinates mc = coordinatesFromLabel(mask);
@@ -108,6 +110,7 @@ int main(int argc, char** argv) {
     synth::LazyOptions lo;
     lo.pixelMm = pixelMm;
     lo.orient = orient;
+    lo.acrossWeight = acrossWeight;
     Stopwatch sw;
     synth::LazySynthesizer lazy(mc.field, mc.frames, nullptr, mat, lo);
     const std::vector<RGB8> c = lazy.colours(pts);
@@ -124,6 +127,7 @@ int main(int argc, char** argv) {
     synth::GuidedOptions go;
     go.orient = orient;
     go.synth.exemplarSize = 128;
+    go.acrossWeight = acrossWeight;
     sw.reset();
     const synth::GuidedResult r = synth::synthesizeGuided(mc.field, mc.frames, nullptr, mat, go);
     const double td = sw.seconds();

@@ -157,6 +157,7 @@ void runLazy(SynthCli& a) {
   lo.orient = synth::parseOrient(a.orient);
   lo.colourTransfer = !a.noColourTransfer;
   lo.candidates3d = a.candidates3d;
+  lo.acrossWeight = a.acrossWeight;
   lo.validate();
   if (a.cutSize < 64 || a.cutSize > 4096) fail("--cut-size: must be in 64..4096 pixels (got {})", a.cutSize);
   OutputDir out(a.common.out);
@@ -164,7 +165,8 @@ void runLazy(SynthCli& a) {
   report.setSeed(a.common.seed);
   report.parameters() = {{"coords", a.coords},     {"exemplar", a.exemplar}, {"exemplar_across", a.exemplarAcross},
                          {"exemplar_sheet", a.exemplarSheet}, {"material", a.material}, {"orient", a.orient},
-                         {"lazy", true},            {"pixel_mm", a.pixelMm},  {"cut_size", a.cutSize}};
+                         {"lazy", true},            {"pixel_mm", a.pixelMm},  {"cut_size", a.cutSize},
+                         {"across_weight", a.acrossWeight}, {"candidates_3d", a.candidates3d}};
   auto lazy = report.stage("lazy exemplars", [&] {
     return std::make_unique<synth::LazySynthesizer>(cd.field, cd.frames, m.transitionField(), m.material, lo,
                                                     makeProgress(a.common));

@@ -259,7 +259,8 @@ struct LazySynthesizer::Impl {
     const float* c0 = ex[of[0]][l].image.pixel(s.x(0), s.y(0));
     const float* c1 = ex[of[1]][l].image.pixel(s.x(1), s.y(1));
     const float* c2 = ex[of[2]][l].image.pixel(s.x(2), s.y(2));
-    for (int ch = 0; ch < C; ++ch) out[ch] = (c0[ch] + c1[ch] + c2[ch]) * (1.f / 3.f);
+    const float w0 = static_cast<float>(o.acrossWeight), inv = 1.f / (w0 + 2.f);
+    for (int ch = 0; ch < C; ++ch) out[ch] = (w0 * c0[ch] + c1[ch] + c2[ch]) * inv;
   }
 
   // The squared distance in PCA space between a projected neighbourhood and anchor id's, in
@@ -445,6 +446,15 @@ struct LazySynthesizer::Impl {
                 if (std::find(cands.begin(), cands.end(), p) == cands.end()) cands.push_back(p);
               }
             }
+          // coherence along image x, two taps each way: along du in the planes that hold it
+          // (planes 1 and 2 of Orient::Full and Du), the fibres' streamlines (Kabul et al.
+          // section 5.3's ordering, as candidates: order-independent)
+          for (int i : {-2, 2}) {
+            if (i < -half || i > half) continue;
+            const State& q = win[std::size_t(tapW[half * N + (i + half)])];
+            const int id = E.anchorAt(q.x(a) - i, q.y(a));
+            if (id >= 0 && std::find(cands.begin(), cands.end(), id) == cands.end()) cands.push_back(id);
+          }
           cands.push_back(static_cast<int>(
               uniformInt(E.anchorPixel.size(), o.seed, kTagRandom, l, k, a, t[0], t[1], t[2])));
           if (triples) {  // the planes are chosen together below, from each plane's nearest
@@ -590,7 +600,7 @@ struct LazySynthesizer::Impl {
   }
 
   void texelColour(const State& s, float* rgb) const {
-    float c[3];
+    float c[3] = {0, 0, 0};
     colourInto(L - 1, s, c);
     for (int ch = 0; ch < 3; ++ch) rgb[ch] = C == 1 ? c[0] : c[ch];
   }

@@ -25,6 +25,7 @@ void LazyOptions::validate() const {
   if (!(cacheMb >= 0) || !std::isfinite(cacheMb)) fail("--cache-mb: must be >= 0 MB (got {})", cacheMb);
   if (candidates3d < -1 || candidates3d > 16)
     fail("--candidates-3d: must be in 0..16, or -1 for the default (got {})", candidates3d);
+  if (!(acrossWeight >= 0 && acrossWeight <= 1)) fail("--across-weight: must be in [0, 1] (got {})", acrossWeight);
   if (maxExemplarSize != 0 && maxExemplarSize < 16)
     fail("--exemplar-size: must be 0 (as given) or >= 16 (got {})", maxExemplarSize);
 }

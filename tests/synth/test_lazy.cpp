@@ -178,15 +178,18 @@ TEST(LazySynthesis, OnlyTheDependencyConeIsComputed) {
 
 TEST(LazySynthesis, FibresFollowAnObliqueFrameFinerThanTheVoxels) {
   // 1 mm voxels, texels of 0.5 mm: the texture sampled on a 0.5 mm grid follows a du
-  // off every grid axis and plane
+  // off every grid axis and plane; with acrossWeight 0.3 the fibres are more continuous
   const Vec3 du = Vec3(1, 1, 1).normalized(), dv = Vec3(1, -1, 0).normalized();
   ObliqueBox box(du, dv);
-  auto error = [&](synth::Orient orient) {
+  auto figures = [&](synth::Orient orient, double acrossWeight, bool alongOnly = false) {
     synth::LazyOptions o;
     o.pixelMm = 0.5;
     o.levels = 3;
     o.orient = orient;
-    synth::LazySynthesizer lazy(box.field, box.frames, nullptr, fibres(), o);
+    o.acrossWeight = acrossWeight;
+    synth::GuidedMaterial mat = fibres();
+    if (alongOnly) mat.across.reset();  // the stripes in the cross-section plane too
+    synth::LazySynthesizer lazy(box.field, box.frames, nullptr, mat, o);
     Grid g;
     g.size = {32, 32, 32};
     g.spacing = Vec3(0.5, 0.5, 0.5);
@@ -201,12 +204,22 @@ TEST(LazySynthesis, FibresFollowAnObliqueFrameFinerThanTheVoxels) {
     for (std::size_t n = 0; n < g.voxelCount(); ++n) tex[n] = c[n];
     MaskVolume mask(g, 1);
     Volume<Vec3f> vdu(g, toVec3f(du)), vdv(g, toVec3f(dv));
-    return synth::frameOrientation(tex, mask, vdu, vdv).fibre.medianDegrees;
+    return synth::frameOrientation(tex, mask, vdu, vdv);
   };
-  const double full = error(synth::Orient::Full), none = error(synth::Orient::None);
-  std::printf("lazy fibres, oblique frame: full %.1f deg, none %.1f deg\n", full, none);
-  EXPECT_LT(full, 15.0);
-  EXPECT_GT(none, 30.0);
+  const synth::FrameOrientation full = figures(synth::Orient::Full, 1), none = figures(synth::Orient::None, 1);
+  // stripes on all three planes: the cross-section plane's run across du, along e_v
+  const synth::FrameOrientation equal = figures(synth::Orient::Full, 1, true),
+                                lighter = figures(synth::Orient::Full, 0.3, true);
+  auto continuity = [](const synth::FrameOrientation& f) { return f.alongDifference / f.acrossDifference; };
+  std::printf("lazy fibres, oblique frame: full %.1f deg, none %.1f deg; stripes everywhere, continuity %.2f, with "
+              "across weight 0.3 %.2f (%.1f deg)\n",
+              full.fibre.medianDegrees, none.fibre.medianDegrees, continuity(equal), continuity(lighter),
+              lighter.fibre.medianDegrees);
+  EXPECT_LT(full.fibre.medianDegrees, 15.0);
+  EXPECT_GT(none.fibre.medianDegrees, 30.0);
+  // a lighter cross-section plane in the texels' mean: fibres more continuous along du
+  EXPECT_LT(continuity(lighter), 0.85 * continuity(equal));
+  EXPECT_LT(lighter.fibre.medianDegrees, 15.0);
 }
 
 TEST(LazySynthesis, BadOptionsNameTheFlag) {

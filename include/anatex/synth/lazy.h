@@ -19,7 +19,8 @@
 // State. Each texel holds, per slice plane a of its frame, an exemplar pixel c_a (an
 // anchor whose N x N window, N = `taps`, lies inside the exemplar) and the plane whose
 // match was closest; its colour is the mean of the planes' exemplar colours at their
-// pixels (averagePlanes, the default), or the closest plane's.
+// pixels, plane 0 weighted by acrossWeight (averagePlanes, the default), or the closest
+// plane's.
 //   * The planes at a texel (guidance sampled at its world point, LazyGuidance): plane 0
 //     spanned by the frame's columns (1, 2) with `across`, plane 1 by (0, 2) with
 //     `along`, plane 2 by (0, 1) with `sheet` (default `along`); exemplar x along the
@@ -36,8 +37,9 @@
 //   * Pass k > 0 (correction): per plane, the N x N neighbourhood of pass k-1's colours
 //     at the lattice points round(t + i e1 + j e2) (i, j in [-N/2, N/2]) is compared,
 //     in the level's PCA space (synth/neighbourhood.h), with the candidates: for each of
-//     the 3 x 3 nearest taps q, c_a(q) - (i, j) and its k-coherence partners, plus one
-//     random anchor; eq. 2 drops an exemplar pixel p when |s_t(t) - e_t(p)| >= threshold
+//     the 3 x 3 nearest taps q, c_a(q) - (i, j) and its k-coherence partners, the taps
+//     two steps along image x each way (coherence along du's streamlines in the planes
+//     that hold du), plus one random anchor; eq. 2 drops an exemplar pixel p when |s_t(t) - e_t(p)| >= threshold
 //     (the transition field sampled trilinearly). The nearest wins; on ties, the first.
 //     With 3-D candidates the planes are chosen together: each plane's 2 nearest
 //     candidates expand to their K triples (synth/lazy_candidates.h), with the texel's own
@@ -95,6 +97,12 @@ struct LazyOptions {
   // plane whose match was closest (sharper, but neighbouring texels that pick different
   // planes show different patches: noise; measured in docs/synthesis.md).
   bool averagePlanes = true;
+  // --across-weight: the weight of plane 0 (the cross-section, spanned by e_v and e_tau)
+  // in a texel's mean, in [0, 1]; planes 1 and 2 weigh 1. As the dense engine's
+  // GuidedOptions::acrossWeight: lower values make fibres continuous along du (wood2
+  // along the autochthon at 0.5: continuity 0.63 -> 0.48, fibre error 7.0 -> 3.9 degrees),
+  // at the cost of the cross-section's own pattern in cuts through.
+  double acrossWeight = 1.0;
   // 3-D candidates (Dong et al. 2008 section 4.2; src/synth/lazy_candidates.h): the K most
   // consistent triples of pixels per exemplar pixel, so that a correction chooses a
   // texel's three planes together (their mean keeps the exemplar's contrast); 0: each plane
