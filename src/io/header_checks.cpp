@@ -188,7 +188,12 @@ double nrrdDataBound(const fs::path& path, double componentSize) {
     for (char& c : key) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     value.erase(0, value.find_first_not_of(" \t"));
     if (key == "data file" || key == "datafile") detached = true;
-    if (key == "encoding") encoding = value;
+    if (key == "encoding") {
+      // NrrdIO reads the encoding in any case ("aScii" reached ITK unbounded and it
+      // allocated 3.5 GB for a 97-byte file: the nrrd fuzzer, session 16)
+      encoding = value.substr(0, value.find_last_not_of(" \t") + 1);
+      for (char& c : encoding) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    }
   }
   if (detached || path.extension() == ".nhdr") return -1;
   std::error_code ec;

@@ -25,14 +25,59 @@
 namespace anatex {
 namespace {
 
-// The file's bytes, with a PNG's empty IDAT chunks left out. They carry no data (the PNG
+// The file's bytes (a JPEG's Huffman tables checked first), with a PNG's empty IDAT chunks
+// left out. They carry no data (the PNG
 // specification allows them), and stb_image passes a null pointer to memcpy for one that
 // comes first (undefined behaviour, UBSan: the png fuzzer). A chunk that runs past the end
 // of the file is refused.
+// A JPEG's Huffman tables (DHT segments, in every scan) declare at most 256 codes each:
+// Debian's stb_image builds a table into arrays of 257 entries without counting (UBSan,
+// index 257 out of bounds in stbi__build_huffman: the png fuzzer, session 16).
+void checkJpegHuffmanTables(const std::vector<unsigned char>& b, std::size_t at, const std::filesystem::path& path) {
+  const std::size_t n = b.size();  // at: just after the start of image
+  auto be16 = [&](std::size_t i) { return (std::size_t{b[i]} << 8) | b[i + 1]; };
+  while (at + 4 <= n) {
+    if (b[at] != 0xFF) {  // padding between segments, which stb_image skips too
+      ++at;
+      continue;
+    }
+    const unsigned char m = b[at + 1];
+    if (m == 0xFF) {  // fill byte
+      ++at;
+      continue;
+    }
+    if (m == 0xD9) return;  // EOI
+    if (m == 0x01 || (m >= 0xD0 && m <= 0xD8)) {  // markers without a length
+      at += 2;
+      continue;
+    }
+    const std::size_t length = be16(at + 2), end = std::min(at + 2 + length, n);  // stb reads zeros past the end
+    if (length < 2) return;
+    if (m == 0xC4) {
+      std::size_t p = at + 4;
+      while (p < end) {  // (counts past the end of the file: stb reads them as 0)
+        std::size_t codes = 0;
+        for (std::size_t i = p + 1; i < std::min(p + 17, n); ++i) codes += b[i];
+        if (codes > 256)
+          fail("{}: corrupt JPEG: a Huffman table declares {} codes (at most 256)", path.string(), codes);
+        p += 17 + codes;
+      }
+    }
+    at = end;
+    if (m == 0xDA) {  // entropy-coded data up to the next marker other than RSTn
+      while (at + 1 < n && !(b[at] == 0xFF && b[at + 1] != 0x00 && !(b[at + 1] >= 0xD0 && b[at + 1] <= 0xD7))) ++at;
+    }
+  }
+}
+
 std::vector<unsigned char> imageBytes(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) fail("{}: cannot open for reading", path.string());
   std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)), {});
+  // a JPEG's start of image, after any fill bytes, as stb_image finds it
+  std::size_t soi = 0;
+  while (soi < bytes.size() && bytes[soi] == 0xFF) ++soi;
+  if (soi > 0 && soi < bytes.size() && bytes[soi] == 0xD8) checkJpegHuffmanTables(bytes, soi + 1, path);
   static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
   if (bytes.size() < 8 || std::memcmp(bytes.data(), kSignature, 8) != 0) return bytes;
   std::vector<unsigned char> out(bytes.begin(), bytes.begin() + 8);

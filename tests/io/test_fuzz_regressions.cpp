@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <stb/stb_image_write.h>
 
 #include "anatex/io/image_io.h"
 #include "anatex/io/png_io.h"
@@ -20,8 +21,8 @@ using namespace anatex;
 TEST(FuzzRegressions, IoInputsAreRefusedCleanly) {
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "nifti"), 6);
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "mha"), 7);
-  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nrrd"), 4);
-  EXPECT_EQ(testutil::replayFuzzRegressions("io", "png"), 3);
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nrrd"), 5);
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "png"), 4);
 }
 
 // Bytes that GDCM took for DICOM, named .nrrd: asked by ITK's factory whether it could
@@ -79,6 +80,44 @@ TEST(FuzzRegressions, NrrdAnnouncingMoreDataThanItsBytesCanHoldIsRefused) {
   std::ofstream(raw, std::ios::binary) << "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n"
                                        << std::string(8, 'x');
   EXPECT_EQ(readImage<std::uint8_t>(raw).data.size(), 8u);
+}
+
+// A 97-byte ASCII NRRD with "encoding: aScii" whose garbled sizes announce 3.5 GB: NrrdIO
+// reads the encoding in any case, anatex's bound on what its bytes can hold did not, and
+// ITK allocated the volume (the nrrd fuzzer, session 16: out of memory). The encoding is
+// compared in lower case; a mixed-case ASCII NRRD that fits still reads.
+TEST(FuzzRegressions, NrrdEncodingInMixedCaseIsBoundedToo) {
+  anatex::fuzz::Harness harness("nrrd");
+  EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "nrrd", "ascii-encoding-in-mixed-case.nrrd")));
+  const fs::path p = harness.dir() / "image.nrrd";
+  const std::string msg = testutil::expectError([&] { readImage<float>(p); }, p.string() + ": ");
+  EXPECT_TRUE(msg.find("corrupt file: the header announces") != std::string::npos ||
+              msg.find("of memory available") != std::string::npos)
+      << msg;
+  const fs::path ok = harness.dir() / "ok.nrrd";
+  std::ofstream(ok) << "NRRD0004\ntype: float\ndimension: 3\nsizes: 2 1 1\nencoding: Ascii\n\n1.5 2.5\n";
+  const Volume<float> v = readImage<float>(ok);
+  ASSERT_EQ(v.data.size(), 2u);
+  EXPECT_FLOAT_EQ(v.data[1], 2.5f);
+}
+
+// A 46-byte JPEG (fill bytes before its start of image, named .png: stb_image reads JPEG
+// too) whose Huffman table declares more than 256 codes: Debian's stb_image wrote past
+// its 257-entry arrays (UBSan in stbi__build_huffman: the png fuzzer, session 16). Such a
+// table is refused before stb reads the file; a valid JPEG still reads.
+TEST(FuzzRegressions, JpegHuffmanTableOfMoreThan256CodesIsRefused) {
+  anatex::fuzz::Harness harness("png");
+  EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "png", "jpeg-huffman-table-of-257-codes.png")));
+  const fs::path p = harness.dir() / "exemplar.png";
+  testutil::expectError([&] { readImage2D(p); }, p.string() + ": corrupt JPEG: a Huffman table declares");
+  const fs::path dir = testutil::tempDir("jpeg-ok");
+  Image2D img(16, 8, 3);
+  for (std::size_t i = 0; i < img.pixels.size(); ++i) img.pixels[i] = static_cast<std::uint8_t>(i * 7);
+  ASSERT_TRUE(stbi_write_jpg((dir / "ok.jpg").c_str(), 16, 8, 3, img.pixels.data(), 90));
+  const Image2D back = readImage2D(dir / "ok.jpg");
+  EXPECT_EQ(back.width, 16);
+  EXPECT_EQ(back.height, 8);
+  fs::remove_all(dir);
 }
 
 // A PNG of 105 bytes with a chunk that declares 3.6 GB: stb_image grew its buffer to that
