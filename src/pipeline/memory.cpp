@@ -1,6 +1,8 @@
 // The memory guard (pipeline/memory.h).
 #include "anatex/pipeline/memory.h"
 
+#include "anatex/pipeline/lazy_texture.h"
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -146,7 +148,9 @@ MemoryEstimate estimateMemory(const Scene& scene, double spacingMm) {
     held += coordinatesHeldBytes(g) + 3.0 * n;  // + the RGB texture
     if (S.material.pixelMm) {  // material.pixel_mm: the lazy engine (synth/lazy.h), its exemplars at full size
       held += synth::lazyHeldBytes(lazyExemplarPixels(S.material, scene.exemplarSize));
-      lazyPeak = synth::lazyRequestPeakBytes(synth::LazyOptions{});  // one structure's request at a time
+      synth::LazyOptions lo;
+      lo.cacheMb = kLazyCacheMb;
+      lazyPeak = synth::lazyRequestPeakBytes(lo);  // one structure's request at a time
     }
     fieldsHeld += 4.0 * n;                          // its boundary field for the renders (render/boundary.h)
     // its cuts: at most the grid's two largest sides + the cut margin, at the cut's pixel size

@@ -226,6 +226,7 @@ void computeStructure(Run& run, std::size_t s, const std::string& key, Structure
     lo.orient = go.orient;
     lo.colourTransfer = go.colourTransfer;
     lo.acrossWeight = go.acrossWeight;
+    lo.cacheMb = kLazyCacheMb;
     R.lazy = run.report.stage(S.name + ": lazy exemplars", [&] {
       lm = sceneMaterial(S.material, std::max(run.scene.exemplarSize, kLazyGeneratedExemplarSize), run.seed, s,
                          R.coords.regions, R.coords.field.mask, lgo, run.scene.file.string());

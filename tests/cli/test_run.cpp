@@ -31,6 +31,7 @@
 #include "anatex/medial/legality.h"
 #include "anatex/medial/mrep_io.h"
 #include "anatex/phantom/phantoms.h"
+#include "anatex/pipeline/lazy_texture.h"
 #include "anatex/render/scene_file.h"
 #include "anatex/synth/exemplars.h"
 #include "srep_fixtures.h"
@@ -299,7 +300,10 @@ TEST_F(RunScene, PixelMmDrawsTheCutsFromTheLazyEngineFinerThanTheVoxels) {
     return 0.0;
   };
   const json voxelRep = anatex::readJson(dir_ / "voxels" / "report.json");
-  EXPECT_GE(stageMb(rep, "cuts"), stageMb(voxelRep, "cuts") + 400) << rep["memory"].dump();
+  // (what the engine holds, at least 100 MB, and one request's peak, 1.25 x the pipeline's
+  // cache budget)
+  EXPECT_GE(stageMb(rep, "cuts"), stageMb(voxelRep, "cuts") + 100 + 1.25 * anatex::pipeline::kLazyCacheMb)
+      << rep["memory"].dump();
 #if !defined(__SANITIZE_ADDRESS__)  // ASan's shadow memory inflates the measured peak
   EXPECT_GE(rep["memory"]["estimated_peak_mb"].get<double>(), rep["peak_memory_mb"].get<double>());
 #endif

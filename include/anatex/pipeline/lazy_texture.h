@@ -20,6 +20,12 @@ namespace anatex::pipeline {
 // levels carry the dependency cones with fewer texels (the demo's cuts and cutaway at
 // 256 px: 32 s with 64 px exemplars, see docs/synthesis.md).
 inline constexpr int kLazyGeneratedExemplarSize = 256;
+// The lazy engine's cache budget in `anatex run` (synth::LazyOptions::cacheMb): 64 MB, not
+// the engine's 256. Measured (session 16, 2 cores): the demo's peak 663 -> 549 MB max RSS
+// in 69.6 -> 71.2 s; the TotalSegmentator scene at 0.2 mm with a 1024^2 cutaway 682 ->
+// 563 MB, cutaway 16.6 s either way (the intermediate passes a tile drops are recomputed
+// only where a later tile's cone reaches them).
+inline constexpr double kLazyCacheMb = 64;
 
 // Each image asks once for all its points; the intermediate passes of one image are of
 // little use to the next (a cut along and one through share a line), so after every
