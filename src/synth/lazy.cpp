@@ -339,8 +339,8 @@ struct LazySynthesizer::Impl {
         for (std::size_t w = 0; w < win.size(); ++w) colourInto(l, win[w], &col[w * C]);
       }
       std::vector<float> nb(std::size_t(N) * N * C);
-      std::array<std::vector<float>, 3> projA;
-      std::array<std::vector<int>, 3> candsA;
+      std::array<std::vector<float>, 3> projA;  // per plane: the triples read all three
+      std::vector<int> cands;
       for (auto& pv : projA) pv.assign(std::size_t(o.pcaDims), 0.f);
       const bool triples = o.candidates3d > 0;
       std::pair<float, int> topA[3][kTopM];
@@ -407,7 +407,6 @@ struct LazySynthesizer::Impl {
         for (int a = 0; a < 3; ++a) {
           const ExemplarLevel& E = ex[of[a]][l];
           std::vector<float>& proj = projA[a];
-          std::vector<int>& cands = candsA[a];
           const Vec3& e1 = gs.axis[a][0];
           const Vec3& e2 = gs.axis[a][1];
           int tapW[81];
@@ -501,12 +500,13 @@ struct LazySynthesizer::Impl {
           float best = std::numeric_limits<float>::infinity();
           int bestT[3] = {-1, -1, -1};
           float bestD[3] = {0, 0, 0};
-          auto consider = [&](int p0, int p1, int p2) {
+          // (known: the plane whose distance the caller has, da; -1: none)
+          auto consider = [&](int p0, int p1, int p2, int known = -1, float da = 0) {
             const int p[3] = {p0, p1, p2};
             float d[3], sum = 0;
             for (int a = 0; a < 3; ++a) {
               if (p[a] < 0 || !allowed(*EL[a], EL[a]->anchorPixel[p[a]], gs.transition, constrained)) return;
-              d[a] = distance(*EL[a], projA[a].data(), EL[a]->pca.dims(), p[a]);
+              d[a] = a == known ? da : distance(*EL[a], projA[a].data(), EL[a]->pca.dims(), p[a]);
               sum += d[a];
               if (sum >= best) return;
             }
@@ -522,9 +522,10 @@ struct LazySynthesizer::Impl {
             for (int mi = 0; mi < topN[a]; ++mi)
               for (int kk = 0, id = topA[a][mi].second; kk < T.K; ++kk) {
                 const int* o2 = T.triple(a, id, kk);
-                if (a == 0) consider(id, o2[0], o2[1]);
-                else if (a == 1) consider(o2[0], id, o2[1]);
-                else consider(o2[0], o2[1], id);
+                const float da = topA[a][mi].first;  // computed above
+                if (a == 0) consider(id, o2[0], o2[1], 0, da);
+                else if (a == 1) consider(o2[0], id, o2[1], 1, da);
+                else consider(o2[0], o2[1], id, 2, da);
               }
           if (bestT[0] < 0) {  // eq. 2 forbids every triple: keep the previous pixels
             s = self;
