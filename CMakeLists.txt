@@ -85,6 +85,11 @@ file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/slicer-modules/anatex-slicer
 
 # ---------------------------------------------------------------- tests
 if(ANATEX_BUILD_TESTS)
+  if(ANATEX_SANITIZE)
+    set(ANATEX_TEST_TIMEOUT 1800)
+  else()
+    set(ANATEX_TEST_TIMEOUT 600)
+  endif()
   enable_testing()
   find_package(GTest REQUIRED)
   find_package(tinyxml2 REQUIRED)  # test_cli parses `anatex slicer --xml`
@@ -108,8 +113,10 @@ if(ANATEX_BUILD_TESTS)
       add_dependencies(test_${stage} anatex_cli)
       # Passive OpenMP waiting: libgomp's default spinning makes small parallel loops 10-30x
       # slower when the (2-core) machine is shared with other work.
+      # A test's limit: 600 s; 1800 s under the sanitizers, which make the heaviest tests
+      # (the demo run twice, the TotalSegmentator scene) 3-5x slower, more with two at once.
       gtest_discover_tests(test_${stage} WORKING_DIRECTORY ${CMAKE_SOURCE_DIR} DISCOVERY_TIMEOUT 60
-                           PROPERTIES TIMEOUT 600 ENVIRONMENT "OMP_WAIT_POLICY=passive")
+                           PROPERTIES TIMEOUT ${ANATEX_TEST_TIMEOUT} ENVIRONMENT "OMP_WAIT_POLICY=passive")
     endif()
   endforeach()
 endif()

@@ -35,6 +35,14 @@ namespace fs = std::filesystem;
 namespace anatex {
 namespace {
 
+// ITK 5.2 makes its global flags (Object's GlobalWarningDisplay, DataObject's
+// GlobalReleaseDataFlag) on first use, without a lock (ITK's thread-sanitizer fixes came
+// in 5.3): two threads that first use one together each allocate it, and one is lost
+// (LeakSanitizer saw the lost bool once in CI's make test-asan). They are made here, at
+// load time, on the main thread, before any worker exists.
+[[maybe_unused]] const bool kItkGlobalsMade =
+    (itk::Object::GetGlobalWarningDisplay(), itk::DataObject::GetGlobalReleaseDataFlag(), true);
+
 template <class T>
 struct ItkPixel {
   using type = T;

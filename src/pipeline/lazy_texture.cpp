@@ -7,8 +7,9 @@
 
 namespace anatex::pipeline {
 
-std::vector<RGB8> LazyTextureSource::colours(const std::vector<Vec3>& points, const Progress& progress) {
-  std::vector<RGB8> c = lazy_.colours(points, progress);
+std::vector<RGB8> LazyTextureSource::colours(const std::vector<Vec3>& points, double footprintMm,
+                                             const Progress& progress) {
+  std::vector<RGB8> c = lazy_.colours(points, footprintMm, progress);
   lazy_.trim();
   return c;
 }

@@ -131,7 +131,7 @@ Image2D renderCut(const RenderScene& scene, const CutOptions& o, std::vector<int
         index[n] = static_cast<std::int32_t>(points.size());
         points.push_back(pixelWorld(static_cast<int>(n % o.width), static_cast<int>(n / o.width)));
       }
-    sourceColour[s] = st.source->colours(points, progress);
+    sourceColour[s] = st.source->colours(points, o.pixelSize, progress);
     if (sourceColour[s].size() != points.size())
       fail("scene.structures[{}].source: gave {} colours for {} points", s, sourceColour[s].size(), points.size());
   }

@@ -20,14 +20,14 @@ std::uint8_t shade(double lum, std::uint8_t tint) {
 // The toroidal distance from pixel (x, y) to the nearest centre, with x distances divided
 // by sx and y distances by sy (cells sx x sy px are unit circles), on a size x size tile.
 double nearestCell(int x, int y, const std::vector<Vec2>& centres, int size, double sx, double sy) {
-  double best = 1e30;
+  double best = 1e30;  // squared (std::hypot per centre was 6 % of the demo)
   for (const auto& c : centres) {
     double dx = std::abs(x - c[0]), dy = std::abs(y - c[1]);
     dx = std::min(dx, size - dx) / sx;
     dy = std::min(dy, size - dy) / sy;
-    best = std::min(best, std::hypot(dx, dy));
+    best = std::min(best, dx * dx + dy * dy);
   }
-  return best;
+  return std::sqrt(best);
 }
 }  // namespace
 

@@ -553,10 +553,10 @@ struct LazySynthesizer::Impl {
     computeLayer(l, k, need);
   }
 
-  // The request `want` (finest level, final pass), in tiles of kTileBricks^3 bricks in
-  // key order, within the cache budget (LazyOptions::cacheMb).
-  void request(const SparseMask& want, const Progress& progress) {
-    const int l = L - 1, k = passCount[l], B = o.brick;
+  // The request `want` (level l's final pass), in tiles of kTileBricks^3 bricks in key
+  // order, within the cache budget (LazyOptions::cacheMb).
+  void request(int l, const SparseMask& want, const Progress& progress) {
+    const int k = passCount[l], B = o.brick;
     std::map<BrickKey, SparseMask> tiles;
     for (const auto& kv : want.bricks()) {
       const BrickKey& key = kv.first;  // (no structured binding: a lambda below captures it)
@@ -600,9 +600,9 @@ struct LazySynthesizer::Impl {
     st.peakCacheBytes = std::max(st.peakCacheBytes, st.cacheBytes);
   }
 
-  void texelColour(const State& s, float* rgb) const {
+  void texelColour(int l, const State& s, float* rgb) const {
     float c[3] = {0, 0, 0};
-    colourInto(L - 1, s, c);
+    colourInto(l, s, c);
     for (int ch = 0; ch < 3; ++ch) rgb[ch] = C == 1 ? c[0] : c[ch];
   }
 };
@@ -619,7 +619,7 @@ void LazySynthesizer::forEachTexel(const std::function<void(const Index3&, const
   const int l = m.L - 1, k = m.passCount[l];
   m.layers[l][k].computed.forEach([&](const Index3& t) {
     float rgb[3];
-    m.texelColour(m.state(l, k, t), rgb);
+    m.texelColour(l, m.state(l, k, t), rgb);
     f(t, {static_cast<std::uint8_t>(std::lround(std::clamp(rgb[0], 0.f, 255.f))),
           static_cast<std::uint8_t>(std::lround(std::clamp(rgb[1], 0.f, 255.f))),
           static_cast<std::uint8_t>(std::lround(std::clamp(rgb[2], 0.f, 255.f)))});
@@ -633,9 +633,23 @@ LazyStats LazySynthesizer::stats() const {
   return impl_->st;
 }
 
+int LazySynthesizer::levelFor(double footprintMm) const {
+  const Impl& m = *impl_;
+  if (!(footprintMm > m.o.pixelMm)) return m.L - 1;  // also NaN
+  const int coarser = static_cast<int>(std::floor(std::log2(footprintMm / m.o.pixelMm) + 1e-9));
+  return std::max(0, m.L - 1 - coarser);
+}
+
 std::vector<RGB8> LazySynthesizer::colours(const std::vector<Vec3>& points, const Progress& progress) {
+  return colours(points, 0.0, progress);
+}
+
+std::vector<RGB8> LazySynthesizer::colours(const std::vector<Vec3>& points, double footprintMm,
+                                           const Progress& progress) {
   Impl& m = *impl_;
-  const int l = m.L - 1, k = m.passCount[l];
+  if (std::isnan(footprintMm) || footprintMm < 0)
+    fail("lazy synthesis: the footprint of the requested points must be >= 0 mm (got {})", footprintMm);
+  const int l = levelFor(footprintMm), k = m.passCount[l];
   const double h = m.spacing(l);
   SparseMask want(m.o.brick);
   for (const Vec3& p : points) {
@@ -644,7 +658,7 @@ std::vector<RGB8> LazySynthesizer::colours(const std::vector<Vec3>& points, cons
               z = static_cast<int>(std::floor(p[2] / h));
     for (int c = 0; c < 8; ++c) want.insert({x + (c & 1), y + ((c >> 1) & 1), z + ((c >> 2) & 1)});
   }
-  m.request(want, progress);
+  m.request(l, want, progress);
   std::vector<RGB8> out(points.size());
   parallelFor(static_cast<std::int64_t>(points.size()), [&](std::int64_t i) {
     const Vec3 f = points[i] / h;
@@ -655,7 +669,7 @@ std::vector<RGB8> LazySynthesizer::colours(const std::vector<Vec3>& points, cons
     for (int c = 0; c < 8; ++c) {
       const double w = ((c & 1) ? fx : 1 - fx) * (((c >> 1) & 1) ? fy : 1 - fy) * (((c >> 2) & 1) ? fz : 1 - fz);
       float rgb[3];
-      m.texelColour(m.state(l, k, {x + (c & 1), y + ((c >> 1) & 1), z + ((c >> 2) & 1)}), rgb);
+      m.texelColour(l, m.state(l, k, {x + (c & 1), y + ((c >> 1) & 1), z + ((c >> 2) & 1)}), rgb);
       for (int ch = 0; ch < 3; ++ch) acc[ch] += w * rgb[ch];
     }
     out[i] = {static_cast<std::uint8_t>(std::lround(std::clamp(acc[0], 0.0, 255.0))),

@@ -156,13 +156,15 @@ TEST(Cut, AxialCutThroughBoxReproducesTheTexture) {
 // cells, finer than the box's 0.5 mm voxels, and counts what it is asked for.
 struct CheckerSource : TextureSource {
   std::size_t calls = 0, points = 0;
+  std::vector<double> footprints;  // per call
   static RGB8 colour(const Vec3& w) {
     const long c = std::lround(std::floor(w[0] / 0.3)) + std::lround(std::floor(w[1] / 0.3));
     return (c & 1) ? RGB8{250, 20, 20} : RGB8{20, 20, 250};
   }
-  std::vector<RGB8> colours(const std::vector<Vec3>& p, const Progress&) override {
+  std::vector<RGB8> colours(const std::vector<Vec3>& p, double footprintMm, const Progress&) override {
     ++calls;
     points += p.size();
+    footprints.push_back(footprintMm);
     std::vector<RGB8> out;
     for (const Vec3& w : p) out.push_back(colour(w));
     return out;
@@ -182,6 +184,7 @@ TEST(Cut, ATextureSourceDrawsDetailFinerThanTheVoxels) {
   std::vector<int> at;
   Image2D im = renderCut(scene, o, at);
   EXPECT_EQ(src.calls, 1u);  // one call per image
+  EXPECT_EQ(src.footprints, std::vector<double>{o.pixelSize});  // each point stands for a pixel
   EXPECT_EQ(src.points, static_cast<std::size_t>(o.width) * o.height);  // the whole image lies in the box
   int checked = 0;
   for (int y = 0; y < o.height; ++y)
@@ -387,7 +390,8 @@ CutawayOptions frontView(const RenderScene& scene, int n = 96) {
 TEST(Cutaway, ATextureSourceColoursTheSurfacesAndCutFacesItHits) {
   // the sphere through a checkerboard source (0.3 mm cells, finer than its 0.5 mm
   // voxels), cut open by a plane, with the illustrative shading and its supersampled
-  // edges: one call, and every sphere pixel is red or blue, none the voxel ramp's colour
+  // edges: two calls (the pixels at their footprint, the edge pixels' extra rays at half
+  // of it), and every sphere pixel is red or blue, none the voxel ramp's colour
   SphereScene& sp = sphereScene();
   CheckerSource src;
   RenderScene scene = sp.scene;
@@ -398,7 +402,10 @@ TEST(Cutaway, ATextureSourceColoursTheSurfacesAndCutFacesItHits) {
   o.clipPlanes.push_back({Vec3(16, 14, 16), Vec3(0, -1, 0)});
   std::vector<int> at;
   Image2D im = renderCutaway(scene, o, at);
-  EXPECT_EQ(src.calls, 1u);
+  ASSERT_EQ(src.calls, 2u);
+  const double pixel = cameraFrame(scene, o).viewWidth / o.width;
+  EXPECT_NEAR(src.footprints[0], pixel, 1e-9);
+  EXPECT_NEAR(src.footprints[1], 0.5 * pixel, 1e-9);
   int red = 0, blue = 0, other = 0;
   for (int y = 0; y < o.height; ++y)
     for (int x = 0; x < o.width; ++x) {

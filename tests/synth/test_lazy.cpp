@@ -176,6 +176,54 @@ TEST(LazySynthesis, OnlyTheDependencyConeIsComputed) {
   EXPECT_GT(st.cacheBytes, 0u);
 }
 
+TEST(LazySynthesis, AFootprintSamplesItsMipLevelAndComputesNothingFiner) {
+  // points that each stand for 2^k texels of the finest level take level L-1-k's texels,
+  // the texture minified: the finer levels are not computed, the colours are those the
+  // finer levels are made from (whatever was asked for before), and the stripes (period
+  // 2 mm) fade to their mean where a point stands for 1 mm
+  ObliqueBox box(Vec3(1, 0, 0), Vec3(0, 1, 0), 40);
+  synth::GuidedMaterial mat;
+  mat.along = synth::stripeExemplar(128, 8, {220, 220, 220}, 1);
+  mat.across = synth::blobExemplar(128, 8, {220, 220, 220}, 2);
+  synth::LazyOptions o;
+  o.pixelMm = 0.25;
+  o.levels = 3;
+  o.seed = 4;
+  const std::vector<Vec3> plane = planePoints(Vec3(0.1, -0.3, 0.2), Vec3(0, 0.6, 0.8), Vec3(1, 0, 0), 32, 0.5);
+  synth::LazySynthesizer fresh(box.field, box.frames, nullptr, mat, o);
+  const int L = fresh.stats().levels;
+  ASSERT_EQ(L, 3);
+  EXPECT_EQ(fresh.levelFor(0), 2);
+  EXPECT_EQ(fresh.levelFor(0.49), 2);
+  EXPECT_EQ(fresh.levelFor(0.5), 1);
+  EXPECT_EQ(fresh.levelFor(1.0), 0);
+  EXPECT_EQ(fresh.levelFor(1e6), 0);
+  EXPECT_THROW(fresh.colours(plane, -1.0), Error);
+  const std::vector<RGB8> half = fresh.colours(plane, 0.5);
+  const synth::LazyStats st = fresh.stats();
+  EXPECT_GT(st.texels[1], 0);
+  EXPECT_EQ(st.texels[2], 0) << "the finest level is not needed for 0.5 mm points";
+  // after a request of the finest level (which computes level 1 too), the same bytes
+  synth::LazySynthesizer used(box.field, box.frames, nullptr, mat, o);
+  const std::vector<RGB8> finest = used.colours(plane);
+  EXPECT_EQ(0, std::memcmp(used.colours(plane, 0.4).data(), finest.data(), finest.size() * sizeof(RGB8)))
+      << "a footprint under 2 texels is the finest level";
+  const std::vector<RGB8> halfAfter = used.colours(plane, 0.5);
+  EXPECT_EQ(0, std::memcmp(halfAfter.data(), half.data(), half.size() * sizeof(RGB8)));
+  auto meanSd = [](const std::vector<RGB8>& c) {
+    double s = 0, s2 = 0;
+    for (const RGB8& x : c) s += x[0], s2 += double(x[0]) * x[0];
+    const double m = s / c.size();
+    return std::pair<double, double>(m, std::sqrt(std::max(0.0, s2 / c.size() - m * m)));
+  };
+  const auto [m0, sd0] = meanSd(finest);
+  const auto [m2, sd2] = meanSd(fresh.colours(plane, 1.0));
+  std::printf("stripes: finest mean %.1f sd %.1f; at 1 mm points (level 0) mean %.1f sd %.1f\n", m0, sd0, m2, sd2);
+  EXPECT_GT(sd0, 20);
+  EXPECT_LT(sd2, 0.6 * sd0);
+  EXPECT_NEAR(m2, m0, 15);
+}
+
 TEST(LazySynthesis, FibresFollowAnObliqueFrameFinerThanTheVoxels) {
   // 1 mm voxels, texels of 0.5 mm: the texture sampled on a 0.5 mm grid follows a du
   // off every grid axis and plane; with acrossWeight 0.3 the fibres are more continuous

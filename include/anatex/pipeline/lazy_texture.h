@@ -33,7 +33,8 @@ inline constexpr double kLazyCacheMb = 64;
 class LazyTextureSource : public TextureSource {
  public:
   explicit LazyTextureSource(synth::LazySynthesizer& lazy) : lazy_(lazy) {}
-  std::vector<RGB8> colours(const std::vector<Vec3>& points, const Progress& progress) override;
+  // The engine's colours at the mip level of the footprint (LazySynthesizer::levelFor).
+  std::vector<RGB8> colours(const std::vector<Vec3>& points, double footprintMm, const Progress& progress) override;
 
  private:
   synth::LazySynthesizer& lazy_;

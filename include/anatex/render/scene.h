@@ -39,12 +39,16 @@ struct Plane {
 
 // A texture computed where it is drawn, at its own scale (the lazy synthesis of
 // synth/lazy.h, adapted in pipeline/): the colours (0..255) at world LPS points, one call
-// per image with every point the image needs. Deterministic: a point's colour does not
-// depend on the other points asked for.
+// per image with every point the image needs (the cutaway: two, its pixels and its edge
+// pixels' extra rays). footprintMm: the side of the picture area each point stands for
+// (a cut's pixel size, the cutaway's at its target; half that for the extra rays), which
+// a source may use to filter (the lazy engine's mip level). Deterministic: a point's
+// colour does not depend on the other points asked for.
 class TextureSource {
  public:
   virtual ~TextureSource() = default;
-  virtual std::vector<RGB8> colours(const std::vector<Vec3>& worldPoints, const Progress& progress) = 0;
+  virtual std::vector<RGB8> colours(const std::vector<Vec3>& worldPoints, double footprintMm,
+                                    const Progress& progress) = 0;
 };
 
 struct TexturedStructure {

@@ -173,6 +173,19 @@ class LazySynthesizer {
   // each computed (with its dependency cone) if it is not cached yet. Reports "lazy"
   // progress per level and pass.
   std::vector<RGB8> colours(const std::vector<Vec3>& points, const Progress& progress = {});
+  // The same, for points that each stand for footprintMm of the picture (a pixel's side,
+  // mm): trilinear over the final texels of level levelFor(footprintMm), the texture
+  // minified as a mip-map is (level l's exemplars are the binomial pyramid's reduction of
+  // the user's images, its texels h_l = pixelMm 2^(L-1-l) apart). Only that level and the
+  // coarser ones are computed: a 256 px picture of a structure drawn at 0.1 mm skips the
+  // finest levels, and shows their mean colours instead of aliasing them. A footprint
+  // under 2 pixelMm gives the finest level, the bytes of colours(points). Level l's
+  // texels are the ones the finer levels are made from: consistency holds across
+  // footprints. Throws anatex::Error for a negative or NaN footprint.
+  std::vector<RGB8> colours(const std::vector<Vec3>& points, double footprintMm, const Progress& progress = {});
+  // The level a footprint samples: the coarsest l with h_l <= max(footprintMm, pixelMm),
+  // i.e. L-1 - floor(log2(footprintMm / pixelMm)), clamped to [0, L-1].
+  int levelFor(double footprintMm) const;
   // Drops every cached intermediate pass (the final passes of the levels stay): what a
   // caller that draws image after image calls between them.
   void trim();
