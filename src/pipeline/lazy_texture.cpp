@@ -10,7 +10,7 @@ namespace anatex::pipeline {
 std::vector<RGB8> LazyTextureSource::colours(const std::vector<Vec3>& points, double footprintMm,
                                              const Progress& progress) {
   std::vector<RGB8> c = lazy_.colours(points, footprintMm, progress);
-  lazy_.trim();
+  lazy_.trim(keepTexels_);
   return c;
 }
 

@@ -233,7 +233,9 @@ void computeStructure(Run& run, std::size_t s, const std::string& key, Structure
       return std::make_unique<synth::LazySynthesizer>(R.coords.field, R.coords.frames, lm->transitionField(),
                                                       lm->material, lo, run.progress);
     });
-    R.source = std::make_unique<LazyTextureSource>(*R.lazy);
+    // the final texels stay between images only for the VDB export (the TotalSegmentator
+    // scene at 0.2 mm held 337 MB of them by its cutaway)
+    R.source = std::make_unique<LazyTextureSource>(*R.lazy, run.scene.exports.vdb);
     R.lazyAtlas = lm->atlas;
   }
   run.report.stage(S.name + ": write", [&] { writeExports(run, R, m, model, key, fig); });

@@ -486,26 +486,29 @@ Image2D cutaway(const RenderScene& scene, const CutawayOptions& o, std::vector<i
       cameraRay(f, W, H, static_cast<double>(i % W) + dx, static_cast<double>(i / W) + dy, ro, rd);
       return Vec3(ro + double(extra ? extraHits[n].depth : hits[n].depth) * rd);
     };
-    // the pixels at the pixel's footprint, the extra rays (a quarter of a pixel each) at half
+    // one call per structure, every point at the pixel's footprint (the edge pixels' extra
+    // rays too: a second call, at half of it, would recompute the cones the first one
+    // shared with them, after the source's trim)
     const double footprint = pixelSizeAtTarget(f, W);
     for (std::size_t s = 0; s < scene.structures.size(); ++s) {
       TextureSource* src = scene.structures[s].source;
       if (!src) continue;
+      std::vector<std::pair<std::size_t, bool>> at;
+      std::vector<Vec3> points;
       for (int pass = 0; pass < 2; ++pass) {
-        std::vector<Hit>& hs = pass ? extraHits : hits;
-        std::vector<std::size_t> at;
-        std::vector<Vec3> points;
+        const std::vector<Hit>& hs = pass ? extraHits : hits;
         for (std::size_t n = 0; n < hs.size(); ++n)
           if (hs[n].kind && hs[n].structure == static_cast<std::int32_t>(s)) {
-            at.push_back(n);
+            at.emplace_back(n, pass == 1);
             points.push_back(worldOf(n, pass == 1));
           }
-        if (points.empty()) continue;
-        const std::vector<RGB8> c = src->colours(points, pass ? 0.5 * footprint : footprint, progress);
-        if (c.size() != points.size())
-          fail("scene.structures[{}].source: gave {} colours for {} points", s, c.size(), points.size());
-        for (std::size_t q = 0; q < at.size(); ++q)
-          for (int ch = 0; ch < 3; ++ch) hs[at[q]].tex[ch] = c[q][ch];
+      }
+      const std::vector<RGB8> c = src->colours(points, footprint, progress);
+      if (c.size() != points.size())
+        fail("scene.structures[{}].source: gave {} colours for {} points", s, c.size(), points.size());
+      for (std::size_t q = 0; q < at.size(); ++q) {
+        Hit& h = at[q].second ? extraHits[at[q].first] : hits[at[q].first];
+        for (int ch = 0; ch < 3; ++ch) h.tex[ch] = c[q][ch];
       }
     }
   }

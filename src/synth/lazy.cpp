@@ -414,6 +414,7 @@ struct LazySynthesizer::Impl {
           // stalled on store forwarding: a third of the pass)
           const double e1x = e1[0], e1y = e1[1], e1z = e1[2], e2x = e2[0], e2y = e2[1], e2z = e2[2];
           auto cell = [W](double v) { return std::clamp(static_cast<int>(std::floor(v)), 0, W - 1); };
+          const float* mean = E.pca.mean.data();  // centred as gathered (no temporary below)
           for (int j = -half; j <= half; ++j) {
             const double rx = x + r + 0.5 + j * e2x, ry = y + r + 0.5 + j * e2y, rz = z + r + 0.5 + j * e2z;
             for (int i = -half; i <= half; ++i) {
@@ -421,8 +422,8 @@ struct LazySynthesizer::Impl {
               const int w = (qz * W + qy) * W + qx;
               tapW[(j + half) * N + (i + half)] = w;
               const float* c = &col[std::size_t(w) * C];
-              float* dst = &nb[(std::size_t(j + half) * N + (i + half)) * C];
-              for (int ch = 0; ch < C; ++ch) dst[ch] = c[ch];
+              const std::size_t at = (std::size_t(j + half) * N + (i + half)) * C;
+              for (int ch = 0; ch < C; ++ch) nb[at + ch] = c[ch] - mean[at + ch];
             }
           }
           const int D = E.pca.dims();
@@ -430,7 +431,7 @@ struct LazySynthesizer::Impl {
             const Eigen::MatrixXf& BT = basisT[of[a]][l];
             Eigen::Map<const Eigen::VectorXf> xv(nb.data(), BT.cols());
             Eigen::Map<Eigen::VectorXf> yv(proj.data(), D);
-            yv.noalias() = BT * (xv - E.pca.mean);
+            yv.noalias() = BT * xv;
           }
           cands.clear();
           for (int j = -1; j <= 1; ++j)
@@ -576,10 +577,11 @@ struct LazySynthesizer::Impl {
   }
 
   // Drops the intermediate passes of levels >= from (the coarsest level's cones are the
-  // widest and shared by many tiles: a request keeps them).
-  void release(int from) {
+  // widest and shared by many tiles: a request keeps them); with finals, the final passes
+  // of the levels above the coarsest too.
+  void release(int from, bool finals = false) {
     for (int lv = from; lv < L; ++lv)
-      for (int pk = 0; pk < passCount[lv]; ++pk) layers[lv][pk] = Layer(o.brick);
+      for (int pk = 0; pk < passCount[lv] + (finals && lv > 0 ? 1 : 0); ++pk) layers[lv][pk] = Layer(o.brick);
     ++st.releases;
   }
 
@@ -612,7 +614,7 @@ LazySynthesizer::LazySynthesizer(const CoordinateField& field, const Frames& fra
     : impl_(std::make_unique<Impl>(field, frames, transition, material, options, progress)) {}
 LazySynthesizer::~LazySynthesizer() = default;
 
-void LazySynthesizer::trim() { impl_->release(0); }
+void LazySynthesizer::trim(bool keepTexels) { impl_->release(0, !keepTexels); }
 
 void LazySynthesizer::forEachTexel(const std::function<void(const Index3&, const RGB8&)>& f) const {
   const Impl& m = *impl_;

@@ -390,8 +390,8 @@ CutawayOptions frontView(const RenderScene& scene, int n = 96) {
 TEST(Cutaway, ATextureSourceColoursTheSurfacesAndCutFacesItHits) {
   // the sphere through a checkerboard source (0.3 mm cells, finer than its 0.5 mm
   // voxels), cut open by a plane, with the illustrative shading and its supersampled
-  // edges: two calls (the pixels at their footprint, the edge pixels' extra rays at half
-  // of it), and every sphere pixel is red or blue, none the voxel ramp's colour
+  // edges: one call, at the pixel's footprint, and every sphere pixel is red or blue,
+  // none the voxel ramp's colour
   SphereScene& sp = sphereScene();
   CheckerSource src;
   RenderScene scene = sp.scene;
@@ -402,10 +402,8 @@ TEST(Cutaway, ATextureSourceColoursTheSurfacesAndCutFacesItHits) {
   o.clipPlanes.push_back({Vec3(16, 14, 16), Vec3(0, -1, 0)});
   std::vector<int> at;
   Image2D im = renderCutaway(scene, o, at);
-  ASSERT_EQ(src.calls, 2u);
-  const double pixel = cameraFrame(scene, o).viewWidth / o.width;
-  EXPECT_NEAR(src.footprints[0], pixel, 1e-9);
-  EXPECT_NEAR(src.footprints[1], 0.5 * pixel, 1e-9);
+  ASSERT_EQ(src.calls, 1u);
+  EXPECT_NEAR(src.footprints[0], cameraFrame(scene, o).viewWidth / o.width, 1e-9);
   int red = 0, blue = 0, other = 0;
   for (int y = 0; y < o.height; ++y)
     for (int x = 0; x < o.width; ++x) {

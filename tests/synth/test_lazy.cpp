@@ -224,6 +224,35 @@ TEST(LazySynthesis, AFootprintSamplesItsMipLevelAndComputesNothingFiner) {
   EXPECT_NEAR(m2, m0, 15);
 }
 
+TEST(LazySynthesis, TrimWithoutTheFinalPassesKeepsLittleAndTheSameBytes) {
+  // what anatex run does between images: trim() keeps the levels' final passes (the
+  // finest's for the VDB export); trim(false), when no export reads them, the coarsest
+  // level's alone; the same points come back with the same bytes (recomputed)
+  ObliqueBox box(Vec3(1, 0, 0), Vec3(0, 1, 0), 32);
+  synth::LazyOptions o;
+  o.pixelMm = 0.25;
+  o.levels = 3;
+  const std::vector<Vec3> a = planePoints(Vec3(0.2, 0.1, -0.3), Vec3(1, 0, 0), Vec3(0, 0.8, 0.6), 48, 0.25);
+  synth::LazySynthesizer lazy(box.field, box.frames, nullptr, fibres(), o);
+  const std::vector<RGB8> first = lazy.colours(a);
+  const std::size_t full = lazy.stats().cacheBytes;
+  lazy.trim();
+  const std::size_t kept = lazy.stats().cacheBytes;
+  std::size_t texels = 0;
+  lazy.forEachTexel([&](const Index3&, const RGB8&) { ++texels; });
+  EXPECT_GE(texels, a.size());
+  EXPECT_LT(kept, full);
+  lazy.trim(false);
+  const std::size_t little = lazy.stats().cacheBytes;
+  texels = 0;
+  lazy.forEachTexel([&](const Index3&, const RGB8&) { ++texels; });
+  EXPECT_EQ(texels, 0u);
+  std::printf("cache after trim(): %.2f MB, after trim(false): %.2f MB\n", kept / 1048576.0, little / 1048576.0);
+  EXPECT_LT(little, kept / 2);  // the coarsest level stays (here 40 % of it)
+  const std::vector<RGB8> again = lazy.colours(a);
+  EXPECT_EQ(0, std::memcmp(again.data(), first.data(), first.size() * sizeof(RGB8)));
+}
+
 TEST(LazySynthesis, FibresFollowAnObliqueFrameFinerThanTheVoxels) {
   // 1 mm voxels, texels of 0.5 mm: the texture sampled on a 0.5 mm grid follows a du
   // off every grid axis and plane; with acrossWeight 0.3 the fibres are more continuous

@@ -29,15 +29,20 @@ inline constexpr double kLazyCacheMb = 64;
 
 // Each image asks once for all its points; the intermediate passes of one image are of
 // little use to the next (a cut along and one through share a line), so after every
-// call only the final passes stay (LazySynthesizer::trim). The engine must outlive it.
+// call they go (LazySynthesizer::trim); the final passes of the levels above the
+// coarsest stay only with keepTexels (what the VDB export of lazyTexels reads; they also
+// spare a later image the cones it shares: the demo's cutaway 26.0 s without them, 23.3 s
+// with). The engine must outlive it.
 class LazyTextureSource : public TextureSource {
  public:
-  explicit LazyTextureSource(synth::LazySynthesizer& lazy) : lazy_(lazy) {}
+  explicit LazyTextureSource(synth::LazySynthesizer& lazy, bool keepTexels = true)
+      : lazy_(lazy), keepTexels_(keepTexels) {}
   // The engine's colours at the mip level of the footprint (LazySynthesizer::levelFor).
   std::vector<RGB8> colours(const std::vector<Vec3>& points, double footprintMm, const Progress& progress) override;
 
  private:
   synth::LazySynthesizer& lazy_;
+  bool keepTexels_;
 };
 
 // {"pixel_mm", "levels", "requested_points", "texels" (per level, all passes, recomputed

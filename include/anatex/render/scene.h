@@ -39,11 +39,10 @@ struct Plane {
 
 // A texture computed where it is drawn, at its own scale (the lazy synthesis of
 // synth/lazy.h, adapted in pipeline/): the colours (0..255) at world LPS points, one call
-// per image with every point the image needs (the cutaway: two, its pixels and its edge
-// pixels' extra rays). footprintMm: the side of the picture area each point stands for
-// (a cut's pixel size, the cutaway's at its target; half that for the extra rays), which
-// a source may use to filter (the lazy engine's mip level). Deterministic: a point's
-// colour does not depend on the other points asked for.
+// per image with every point the image needs. footprintMm: the side of the picture area
+// each point stands for (a cut's pixel size; the cutaway's pixel at its target, its edge
+// pixels' extra rays included), which a source may use to filter (the lazy engine's mip
+// level). Deterministic: a point's colour does not depend on the other points asked for.
 class TextureSource {
  public:
   virtual ~TextureSource() = default;

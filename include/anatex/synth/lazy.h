@@ -186,9 +186,13 @@ class LazySynthesizer {
   // The level a footprint samples: the coarsest l with h_l <= max(footprintMm, pixelMm),
   // i.e. L-1 - floor(log2(footprintMm / pixelMm)), clamped to [0, L-1].
   int levelFor(double footprintMm) const;
-  // Drops every cached intermediate pass (the final passes of the levels stay): what a
-  // caller that draws image after image calls between them.
-  void trim();
+  // What a caller that draws image after image calls between them: drops every cached
+  // intermediate pass; the final passes of the levels stay (the coarsest level's cones are
+  // the widest, shared by the images; the finest's are what forEachTexel reads), or,
+  // keepTexels false, only the coarsest level's. What goes is recomputed, to the same
+  // bytes, where a later request needs it; without keepTexels, forEachTexel sees only what
+  // later requests compute.
+  void trim(bool keepTexels = true);
   // The finest level's final texels computed so far (the requested points' trilinear
   // corners; trim() keeps them), in the sparse set's order (brick, then z, y, x), with
   // their colours (0..255); texel t lies at world LPS t * options().pixelMm.
