@@ -182,6 +182,10 @@ double nrrdDataBound(const fs::path& path, double componentSize) {
     headerBytes += line.size() + 1;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) break;  // the header's end
+    // NrrdIO reads a header line as a C string: it ends at a NUL ("encoding: ascii" and
+    // NULs reached ITK unbounded, which allocated 3.5 GB for a 216-byte file: the nrrd
+    // fuzzer, session 17)
+    if (const auto nul = line.find('\0'); nul != std::string::npos) line.resize(nul);
     const auto colon = line.find(':');
     if (colon == std::string::npos) continue;
     std::string key = line.substr(0, colon), value = line.substr(colon + 1);

@@ -21,7 +21,7 @@ using namespace anatex;
 TEST(FuzzRegressions, IoInputsAreRefusedCleanly) {
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "nifti"), 6);
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "mha"), 7);
-  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nrrd"), 5);
+  EXPECT_EQ(testutil::replayFuzzRegressions("io", "nrrd"), 6);
   EXPECT_EQ(testutil::replayFuzzRegressions("io", "png"), 4);
 }
 
@@ -57,6 +57,19 @@ TEST(FuzzRegressions, NrrdAnnouncingMoreVoxelsThanFitIsRefusedFromItsHeader) {
   const fs::path big = harness.dir() / "big.nrrd";
   std::ofstream(big) << "NRRD0004\ntype: float\ndimension: 3\nsizes: 100000 100000 1000\nencoding: ascii\n\n1 2 3\n";
   testutil::expectError([&] { readImage<float>(big); }, "of memory available");
+}
+
+// "encoding: ascii" followed by NUL bytes on its line: NrrdIO reads the line as a C
+// string, so ascii; the header check read the whole line, knew no such encoding, set no
+// bound, and ITK allocated the 3.6 GB the sizes announce (the nrrd fuzzer, session 17).
+TEST(FuzzRegressions, NrrdEncodingFollowedByNulBytesIsBoundedAsNrrdIoReadsIt) {
+  anatex::fuzz::Harness harness("nrrd");
+  EXPECT_FALSE(harness.feed(testutil::fuzzRegression("io", "nrrd", "ascii-encoding-then-nul-bytes.nrrd")));
+  const fs::path p = harness.dir() / "image.nrrd";
+  const std::string msg = testutil::expectError([&] { readImage<float>(p); }, p.string() + ": ");
+  EXPECT_TRUE(msg.find("corrupt file: the header announces 3.6 GB") != std::string::npos ||
+              msg.find("of memory available") != std::string::npos)
+      << msg;
 }
 
 // A 390-byte gzip NRRD whose sizes announce gigabytes: ITK allocated them before reading
